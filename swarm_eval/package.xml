@@ -1,0 +1,29 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>swarm_eval</name>
+  <version>0.1.0</version>
+  <description>
+    Evaluation of swarm runs: disconnection detection, recording, headless simulation,
+    parameter sweeps, process launching and rendering.
+  </description>
+  <maintainer email="swarm@example.com">Swarm Project</maintainer>
+  <license>MIT</license>
+
+  <depend>rclpy</depend>
+  <depend>swarm_msgs</depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>rosgraph_msgs</depend>
+  <depend>visualization_msgs</depend>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

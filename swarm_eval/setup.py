@@ -1,0 +1,30 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "swarm_eval"
+
+CONSOLE_SCRIPTS = [
+    "swarm-sim = swarm_eval.sim:main",
+    "swarm-sweep = swarm_eval.sweep:main",
+    "swarm-figure = swarm_eval.figures:main",
+    "evaluator = swarm_eval.evaluator_node:main",
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=[PACKAGE, PACKAGE + ".*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+        ("share/" + PACKAGE + "/config", glob("config/*.yaml")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="Swarm Project",
+    maintainer_email="swarm@example.com",
+    description="Evaluation of swarm runs",
+    license="MIT",
+    entry_points={"console_scripts": CONSOLE_SCRIPTS},
+)
