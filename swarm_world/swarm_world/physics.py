@@ -1,0 +1,150 @@
+"""Rigid-disc contact physics (pymunk / Chipmunk2D), the stand-in for the authors' JBox2D.
+
+Robots are dynamic discs (radius ``robot_radius``, mass 0.1 kg, moment of a uniform disc)
+in a plane without gravity, walls or damping (``Space.damping = 1``).
+
+Drive model: ``set_velocities`` makes every body's velocity equal the commanded one at the
+start of the next velocity solve; the contact solver then corrects it. This is done with a
+one-step force ``f = m (v_cmd - v) / dt`` and torque ``tau = I (w_cmd - w) / dt``, because
+Chipmunk's step integrates positions *before* velocities (semi-implicit Euler): writing the
+velocity directly would let positions move with the uncorrected command and robots would
+push through each other. Consequence: a command moves the positions from the following
+step on (one tick of actuator delay); ``state`` reports the corrected velocity that the
+next step will use.
+
+Contact parameters: the pair values are friction 0.9 and restitution 0.5, as JBox2D
+computed them for two identical robots (friction sqrt(f_a f_b), restitution max). Chipmunk
+multiplies the two shapes' values, so each shape gets sqrt(0.9) and sqrt(0.5). The
+allowed overlap ``collision_slop`` is 1 mm (Chipmunk's default of 0.1 suits pixels, not m);
+overlap beyond it is pushed apart at 30 % per 1/60 s step (``collision_bias``; Chipmunk's
+default of 10 % let crowds pushing inward sink ~5 mm into each other). As in any
+discrete-time solver, discs meeting at relative speed ``u`` overlap by up to ``u dt`` in
+the step in which the contact appears.
+
+Bulk access uses ``pymunk.batch`` (records in Chipmunk's native body order); the order is
+re-read after every removal and mapped to our order (creation order of the live bodies).
+"""
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as batch
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+MASS = 0.1  # kg
+PAIR_FRICTION = 0.9
+PAIR_RESTITUTION = 0.5
+COLLISION_SLOP = 1e-3  # m
+OVERLAP_FIX_PER_60HZ_STEP = 0.3  # fraction of the overlap removed per 1/60 s
+
+_STATE = (
+    batch.BodyFields.ANGLE
+    | batch.BodyFields.POSITION
+    | batch.BodyFields.VELOCITY
+    | batch.BodyFields.ANGULAR_VELOCITY
+)
+_DRIVE = batch.BodyFields.FORCE | batch.BodyFields.TORQUE
+
+
+class DiscPhysics:
+    """Contact physics of ``n`` discs; arrays are indexed by live body, in creation order."""
+
+    def __init__(self, positions: FloatArray, headings: FloatArray, radius: float) -> None:
+        """Discs at ``positions`` (n, 2), m, with ``headings`` (n,), rad, at rest."""
+        self.space = pymunk.Space()
+        self.space.damping = 1.0
+        self.space.collision_slop = COLLISION_SLOP
+        self.space.collision_bias = (1.0 - OVERLAP_FIX_PER_60HZ_STEP) ** 60
+        moment = pymunk.moment_for_circle(MASS, 0.0, radius)
+        self.moment = moment
+        self.bodies: list[pymunk.Body] = []
+        for (x, y), angle in zip(
+            np.asarray(positions, float), np.asarray(headings, float), strict=True
+        ):
+            body = pymunk.Body(MASS, moment)
+            body.position = (float(x), float(y))
+            body.angle = float(angle)
+            shape = pymunk.Circle(body, radius)
+            shape.friction = math.sqrt(PAIR_FRICTION)
+            shape.elasticity = math.sqrt(PAIR_RESTITUTION)
+            self.space.add(body, shape)
+            self.bodies.append(body)
+        self._state_layout = batch.get_body_layout(_STATE)
+        self._drive_layout = batch.get_body_layout(_DRIVE)
+        self._buffer = batch.Buffer()
+        self._native = self._native_order()
+        self._command_v = np.zeros((len(self.bodies), 2))
+        self._command_w = np.zeros(len(self.bodies))
+
+    def __len__(self) -> int:
+        return len(self.bodies)
+
+    def _native_order(self) -> IntArray:
+        """(n,) our index of each body, in Chipmunk's iteration order."""
+        self._buffer.clear()
+        batch.get_space_bodies(self.space, batch.BodyFields.BODY_ID, self._buffer)
+        native_ids = np.frombuffer(self._buffer.int_buf(), dtype=np.uintp).astype(np.int64)
+        ours = np.array([b.id for b in self.bodies], dtype=np.int64)
+        by_id = np.argsort(ours)
+        return by_id[np.searchsorted(ours, native_ids, sorter=by_id)]
+
+    def set_velocities(self, velocity: FloatArray, omega: FloatArray) -> None:
+        """Command the motion of all live bodies; the command holds until changed.
+
+        Args:
+            velocity: (n, 2) world-frame velocities, m/s.
+            omega: (n,) angular velocities, rad/s (counter-clockwise positive).
+        """
+        self._command_v = np.array(velocity, dtype=np.float64).reshape(len(self.bodies), 2)
+        self._command_w = np.array(omega, dtype=np.float64).reshape(len(self.bodies))
+
+    def step(self, dt: float) -> None:
+        """Advance by ``dt`` seconds, driving every body toward its commanded motion."""
+        _, _, v_now, w_now = self.state()
+        layout = self._drive_layout
+        records = np.empty((len(self.bodies), layout.float_stride))
+        f_off = layout[batch.BodyFields.FORCE][0]
+        records[:, f_off : f_off + 2] = (MASS / dt * (self._command_v - v_now))[self._native]
+        torque = self.moment / dt * (self._command_w - w_now)
+        records[:, layout[batch.BodyFields.TORQUE][0]] = torque[self._native]
+        updates = batch.Buffer()
+        updates.set_float_buf(records.reshape(-1))
+        batch.set_space_bodies(self.space, _DRIVE, updates)
+        self.space.step(dt)
+
+    def state(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``(positions (n, 2) m, headings (n,) rad, velocities (n, 2) m/s, omega (n,) rad/s)``.
+
+        Headings are the bodies' accumulated angles (not wrapped).
+        """
+        self._buffer.clear()
+        batch.get_space_bodies(self.space, _STATE, self._buffer)
+        layout = self._state_layout
+        native = np.frombuffer(self._buffer.float_buf(), dtype=np.float64)
+        records = np.empty((len(self.bodies), layout.float_stride))
+        records[self._native] = native.reshape(len(self.bodies), layout.float_stride)
+        p_off = layout[batch.BodyFields.POSITION][0]
+        v_off = layout[batch.BodyFields.VELOCITY][0]
+        return (
+            records[:, p_off : p_off + 2].copy(),
+            records[:, layout[batch.BodyFields.ANGLE][0]].copy(),
+            records[:, v_off : v_off + 2].copy(),
+            records[:, layout[batch.BodyFields.ANGULAR_VELOCITY][0]].copy(),
+        )
+
+    def remove(self, indices: IntArray) -> None:
+        """Remove the bodies at ``indices`` (into the current live arrays) and their shapes."""
+        doomed = set(np.asarray(indices, dtype=np.int64).tolist())
+        if not doomed:
+            return
+        for index in sorted(doomed):
+            body = self.bodies[index]
+            self.space.remove(body, *body.shapes)
+        keep = np.array([k not in doomed for k in range(len(self.bodies))], dtype=bool)
+        self.bodies = [b for b, kept in zip(self.bodies, keep, strict=True) if kept]
+        self._command_v, self._command_w = self._command_v[keep], self._command_w[keep]
+        self._native = self._native_order()

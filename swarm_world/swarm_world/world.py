@@ -1,0 +1,278 @@
+"""The simulated world of one trial: placement, actuation, physics, radio, failures, leaders.
+
+World frame: x, y in m, headings in rad from +x, counter-clockwise. Body frame of a robot:
+x forward, y left. Robots ``0..L-1`` are the leaders; ids are global and never reused.
+
+One tick (``step``), for the live robots in id order:
+1. sanitise the desired motion vectors (non-finite rows -> 0, norms capped at max_speed);
+2. differential-drive kinematics (``kinematics.drive``) for every robot except, after
+   warm-up, the leaders; applied motion = motor state x per-tick wheel-noise factors;
+3. after warm-up the leaders get their trajectory velocity (capped at ``leader_speed``)
+   and zero turn rate instead: they have no control over their motion;
+4. physics step of ``1 / tick_rate`` s (``physics.DiscPhysics``; contacts correct the
+   motion, one tick of actuation delay);
+5. failure draws (``failures.Failures``); failed robots leave physics and radio.
+
+Random streams: ``SeedSequence(seed).spawn(4)`` gives independent generators for
+placement, wheel noise, failures and sensing corruption, so that e.g. switching on
+message loss does not change where robots start or which robots fail.
+"""
+
+import dataclasses
+import logging
+
+import numpy as np
+from numpy.typing import NDArray
+
+from swarm_world import radio
+from swarm_world.failures import Failures
+from swarm_world.kinematics import DriveLimits, drive, wheel_noise
+from swarm_world.leaders import TRAJECTORIES
+from swarm_world.physics import DiscPhysics
+from swarm_world.scenario import Scenario
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+_log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensing:
+    """What the m live robots perceive in one tick (indices into ``ids`` unless noted)."""
+
+    ids: IntArray  # (m,) global robot ids, ascending
+    receiver: IntArray  # (E,) link receiver
+    sender: IntArray  # (E,) link sender
+    rel_pos: FloatArray  # (E, 2) sender position in the receiver's body frame, m
+    rel_heading: FloatArray  # (E,) sender heading minus receiver heading, (-pi, pi], rad
+    velocity: FloatArray  # (m, 2) odometry: own velocity in the body frame, m/s
+    omega: FloatArray  # (m,) own turn rate, rad/s
+    leader: IntArray  # (m,) leader index (= global id) or -1
+    leader_command: FloatArray  # (m, 2) leader's scripted velocity in its body frame, m/s
+
+
+@dataclasses.dataclass(frozen=True)
+class GroundTruth:
+    """World-frame state of the m live robots (hidden from the robots)."""
+
+    tick: int
+    time: float  # s
+    ids: IntArray  # (m,)
+    positions: FloatArray  # (m, 2), m
+    headings: FloatArray  # (m,), rad, wrapped to (-pi, pi]
+    velocities: FloatArray  # (m, 2), m/s
+    leader_ids: IntArray  # (L,)
+
+
+def _rotate(vectors: FloatArray, angles: FloatArray) -> FloatArray:
+    """(k, 2) vectors rotated counter-clockwise by ``angles`` (k,), rad."""
+    c, s = np.cos(angles), np.sin(angles)
+    return np.column_stack(
+        (c * vectors[:, 0] - s * vectors[:, 1], s * vectors[:, 0] + c * vectors[:, 1])
+    )
+
+
+class World:
+    """Simulated world for one trial, built from a ``Scenario``."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        s = scenario
+        placement, actuation, failing, sensing = (
+            np.random.default_rng(seq) for seq in np.random.SeedSequence(s.seed).spawn(4)
+        )
+        self._actuation_rng, self._sensing_rng = actuation, sensing
+        half = s.placement_side / 2.0
+        start = placement.uniform(-half, half, size=(s.robots, 2))
+        headings = placement.uniform(-np.pi, np.pi, size=s.robots)
+        self.physics = DiscPhysics(start, headings, s.robot_radius)
+        self.failures = Failures(s.robots, s.leaders, s.failure_rate, s.tick_rate, failing)
+        self.trajectory = TRAJECTORIES[s.leader_trajectory](
+            s.leaders, s.leader_speed, **s.leader_params
+        )
+        self.limits = DriveLimits(
+            max_speed=s.max_speed,
+            max_accel=s.max_accel,
+            max_brake=s.max_brake,
+            max_turn_rate=s.max_turn_rate,
+            max_turn_accel=s.max_turn_accel,
+            turn_gain=s.turn_gain,
+            drive_angle=s.drive_angle,
+            dt=1.0 / s.tick_rate,
+        )
+        self.tick = 0
+        self.alive = np.ones(s.robots, dtype=bool)
+        self.ids = np.arange(s.robots, dtype=np.int64)
+        self.leader_ids = np.arange(s.leaders, dtype=np.int64)
+        self._speed = np.zeros(s.robots)  # motor state per global id, m/s
+        self._turn = np.zeros(s.robots)  # motor state per global id, rad/s
+        self._warned: set[int] = set()
+        self._leader_start: FloatArray | None = None
+        self.true_links: tuple[IntArray, IntArray] = (np.zeros(0, np.int64),) * 2
+        self._read_physics()
+        self._start_leaders_if_due()
+
+    @property
+    def time(self) -> float:
+        """Simulated time, s."""
+        return self.tick / self.scenario.tick_rate
+
+    @property
+    def scripted(self) -> bool:
+        """True once warm-up is over and the leaders follow their trajectory."""
+        return self._leader_start is not None
+
+    def _read_physics(self) -> None:
+        pos, angle, vel, omega = self.physics.state()
+        self.positions, self.velocities, self.omega = pos, vel, omega
+        self.headings = radio.wrap_angle(angle)
+
+    def _start_leaders_if_due(self) -> None:
+        if self._leader_start is None and self.tick >= self.scenario.warmup_ticks:
+            self._leader_start = self.positions[: self.scenario.leaders].copy()
+
+    def _leader_velocity(self) -> FloatArray:
+        """(L, 2) scripted world-frame leader velocity, capped at leader_speed, m/s."""
+        assert self._leader_start is not None
+        s = self.scenario
+        k = self.tick - s.warmup_ticks
+        v = np.asarray(
+            self.trajectory.velocity(
+                k, k / s.tick_rate, self.positions[: s.leaders], self._leader_start
+            ),
+            dtype=np.float64,
+        )
+        v = np.where(np.isfinite(v), v, 0.0)
+        norm = np.hypot(v[:, 0], v[:, 1])
+        return v * (np.minimum(1.0, s.leader_speed / np.maximum(norm, 1e-300)))[:, None]
+
+    def sense(self) -> Sensing:
+        """Local perception of every live robot (also stores ``true_links``)."""
+        s = self.scenario
+        receiver, sender = radio.links(self.positions, s.radio_range, s.robot_radius)
+        self.true_links = (receiver, sender)
+        rel_pos, rel_heading = radio.relative_poses(self.positions, self.headings, receiver, sender)
+        receiver, sender, rel_pos, rel_heading = self._corrupt(
+            receiver, sender, rel_pos, rel_heading
+        )
+        m = len(self.ids)
+        is_leader = self.ids < s.leaders
+        command = np.zeros((m, 2))
+        if self.scripted:
+            command[: s.leaders] = _rotate(self._leader_velocity(), -self.headings[: s.leaders])
+        return Sensing(
+            ids=self.ids.copy(),
+            receiver=receiver,
+            sender=sender,
+            rel_pos=rel_pos,
+            rel_heading=rel_heading,
+            velocity=_rotate(self.velocities, -self.headings),
+            omega=self.omega.copy(),
+            leader=np.where(is_leader, self.ids, -1),
+            leader_command=command,
+        )
+
+    def _corrupt(
+        self,
+        receiver: IntArray,
+        sender: IntArray,
+        rel_pos: FloatArray,
+        rel_heading: FloatArray,
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+        """Sensing noise and message loss (each only drawn when configured non-zero).
+
+        Bearing: rotated by N(0, bearing_noise); distance: scaled by max(0, 1 + N(0,
+        distance_noise)); relative heading: + N(0, heading_noise), re-wrapped; each directed
+        link is dropped with probability message_loss.
+        """
+        s, rng = self.scenario, self._sensing_rng
+        if s.message_loss > 0.0:
+            keep = rng.random(len(receiver)) >= s.message_loss
+            receiver, sender = receiver[keep], sender[keep]
+            rel_pos, rel_heading = rel_pos[keep], rel_heading[keep]
+        if s.bearing_noise > 0.0:
+            rel_pos = _rotate(rel_pos, rng.normal(0.0, s.bearing_noise, len(receiver)))
+        if s.distance_noise > 0.0:
+            scale = np.maximum(0.0, 1.0 + rng.normal(0.0, s.distance_noise, len(receiver)))
+            rel_pos = rel_pos * scale[:, None]
+        if s.heading_noise > 0.0:
+            noise = rng.normal(0.0, s.heading_noise, len(receiver))
+            rel_heading = radio.wrap_angle(rel_heading + noise)
+        return receiver, sender, rel_pos, rel_heading
+
+    def _sanitise(self, commands: FloatArray) -> FloatArray:
+        """(m, 2) commands with non-finite rows zeroed (logged once per id), norm <= max_speed."""
+        cmd = np.array(commands, dtype=np.float64)
+        if cmd.shape != (len(self.ids), 2):
+            raise ValueError(f"commands: expected shape {(len(self.ids), 2)}, got {cmd.shape}")
+        bad = ~np.isfinite(cmd).all(axis=1)
+        for robot in self.ids[bad].tolist():
+            if robot not in self._warned:
+                self._warned.add(robot)
+                _log.warning("robot %d: non-finite motion command replaced by zero", robot)
+        cmd[bad] = 0.0
+        norm = np.hypot(cmd[:, 0], cmd[:, 1])
+        cap = self.scenario.max_speed
+        return cmd * np.minimum(1.0, cap / np.maximum(norm, 1e-300))[:, None]
+
+    def step(self, commands: FloatArray) -> IntArray:
+        """Advance one tick.
+
+        Args:
+            commands: (m, 2) desired motion vectors of the live robots in ``ids`` order, in
+                each robot's body frame, m/s.
+
+        Returns:
+            Global ids of the robots that failed (and were removed) in this tick.
+        """
+        s = self.scenario
+        cmd = self._sanitise(commands)
+        f_speed, f_turn = wheel_noise(self._actuation_rng, s.robots, s.speed_noise, s.turn_noise)
+        ids = self.ids
+        driven = ~((ids < s.leaders) & self.scripted)
+        speed, turn = drive(self._speed[ids], self._turn[ids], cmd, self.limits)
+        self._speed[ids[driven]], self._turn[ids[driven]] = speed[driven], turn[driven]
+        applied = speed * f_speed[ids]
+        facing = np.column_stack((np.cos(self.headings), np.sin(self.headings)))
+        velocity = applied[:, None] * facing
+        omega = turn * f_turn[ids]
+        if self.scripted:
+            velocity[: s.leaders] = self._leader_velocity()
+            omega[: s.leaders] = 0.0
+        self.physics.set_velocities(velocity, omega)
+        self.physics.step(1.0 / s.tick_rate)
+        self._read_physics()
+        self.tick += 1
+        failed = self._fail()
+        self._start_leaders_if_due()
+        return failed
+
+    def _fail(self) -> IntArray:
+        """Draw this tick's failures and remove the failed robots from the world."""
+        failed = self.failures.draw(self.alive)
+        self.remove(failed)
+        return failed
+
+    def remove(self, failed: IntArray) -> None:
+        """Take live robots (global ids, ascending) out of physics and radio for good."""
+        if len(failed):
+            local = np.searchsorted(self.ids, failed)
+            self.physics.remove(local)
+            self.alive[failed] = False
+            keep = np.ones(len(self.ids), dtype=bool)
+            keep[local] = False
+            self.ids = self.ids[keep]
+            self._read_physics()
+
+    def ground_truth(self) -> GroundTruth:
+        """Copy of the world-frame state of the live robots."""
+        return GroundTruth(
+            tick=self.tick,
+            time=self.time,
+            ids=self.ids.copy(),
+            positions=self.positions.copy(),
+            headings=self.headings.copy(),
+            velocities=self.velocities.copy(),
+            leader_ids=self.leader_ids.copy(),
+        )

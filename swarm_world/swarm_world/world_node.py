@@ -1,0 +1,355 @@
+"""`ros2 run swarm_world world`: the simulated world as a ROS 2 node, and the radio medium.
+
+Each tick it senses (range, line of sight, relative poses), sends every robot process the
+local views of its robots (neighbours' broadcasts of the previous tick included), collects the
+commands and new broadcasts, steps the physics, injects failures and drags the leaders. It
+publishes /clock, ground truth, failure events and markers. See swarm_robot.topics for the
+contract a bridge to real robots implements.
+
+Lockstep (default): tick k waits until every live robot answered tick k, or `step_timeout`
+passes (the missing answers count as lost messages). Real time: ticks at tick_rate Hz of wall
+time and applies the newest command of each robot, as a real radio would.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import MarkerArray
+
+from swarm_msgs.msg import (
+    CommandBatch,
+    DisconnectionReport,
+    FailureEvent,
+    GroundTruth,
+    Join,
+    RobotCommand,
+)
+from swarm_robot import topics, wire
+from swarm_robot.local_view import Broadcast, LocalView
+from swarm_robot.ros_params import declare_dataclass
+from swarm_world.markers import swarm_markers
+from swarm_world.medium import assemble_views, distinct_senders, select
+from swarm_world.scenario import ConfigError, Scenario
+from swarm_world.world import World
+
+MODES = ("lockstep", "realtime")
+
+
+@dataclass
+class Host:
+    """A robot process: its robots, how to reach them, when it was last heard (wall s)."""
+
+    name: str
+    ids: np.ndarray
+    per_robot: bool
+    publishers: dict[int, Publisher] = field(default_factory=dict)
+    last_heard: float = field(default_factory=time.monotonic)
+    lost: bool = False
+
+
+def stamp(seconds: float) -> Time:
+    whole = int(seconds)
+    return Time(sec=whole, nanosec=int(round((seconds - whole) * 1e9)))
+
+
+class WorldNode(Node):
+    """Owns the World; talks to robot processes only through local views and commands."""
+
+    def __init__(self) -> None:
+        super().__init__("world")
+        values = declare_dataclass(self, Scenario(), skip=("leader_params",))
+        self.scenario = Scenario.from_dict(values)
+        self.mode = self.declare_parameter("mode", "lockstep").value
+        self.step_timeout = float(self.declare_parameter("step_timeout", 2.0).value)
+        self.robot_timeout = float(self.declare_parameter("robot_timeout", 5.0).value)
+        self.start_timeout = float(self.declare_parameter("start_timeout", 120.0).value)
+        self.truth_every = int(self.declare_parameter("truth_every", 1).value)
+        self.markers_every = int(self.declare_parameter("markers_every", 6).value)
+        self.validate()
+
+        s = self.scenario
+        self.world = World(s)
+        self.broadcasts = Broadcast.initial(s.robots, s.leaders)
+        self.commands = np.zeros((s.robots, 2))
+        self.answered = np.zeros(s.robots, bool)
+        self.silent = np.zeros(s.robots, bool)
+        self.owner: dict[int, Host] = {}
+        self.hosts: dict[str, Host] = {}
+        self.tick = 0
+        self.stop_reason = ""
+        self.lost_messages = 0
+
+        self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
+        self.truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH, topics.TRUTH)
+        self.failures = self.create_publisher(FailureEvent, topics.FAILURES, topics.latched())
+        self.markers = self.create_publisher(MarkerArray, topics.MARKERS, topics.reliable(2))
+        self.create_subscription(Join, topics.JOIN, self.on_join, topics.latched())
+        self.create_subscription(CommandBatch, topics.COMMANDS, self.on_commands, topics.STREAM)
+        self.create_subscription(
+            DisconnectionReport, topics.DISCONNECTION, self.on_report, topics.latched(1)
+        )
+        self.get_logger().info(
+            f"world: {s.robots} robots, {s.leaders} leaders, failure rate {s.failure_rate}/s, "
+            f"seed {s.seed}, {self.mode}; waiting for robot processes on {topics.JOIN}"
+        )
+
+    def validate(self) -> None:
+        if self.mode not in MODES:
+            raise ConfigError(f"mode: {self.mode!r} not allowed; must be one of {', '.join(MODES)}")
+        for name in ("step_timeout", "robot_timeout", "start_timeout"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name}: must be > 0 (s)")
+        for name in ("truth_every", "markers_every"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"{name}: must be >= 0 (ticks; 0 = never)")
+
+    # --- robot processes -------------------------------------------------------------
+
+    def on_join(self, msg: Join) -> None:
+        if msg.name in self.hosts:
+            return
+        ids = np.asarray(msg.ids, dtype=np.int64)
+        if ids.size == 0 or ids.max() >= self.scenario.robots:
+            self.get_logger().error(
+                f"join from {msg.name!r}: ids outside 0..{self.scenario.robots - 1}"
+            )
+            return
+        taken = [int(i) for i in ids if int(i) in self.owner]
+        if taken:
+            self.get_logger().error(f"join from {msg.name!r}: robots {taken[:5]} already hosted")
+            return
+        host = Host(msg.name, ids, msg.per_robot)
+        if host.per_robot:
+            for robot in ids.tolist():
+                host.publishers[robot] = self.create_publisher(
+                    wire.LocalViewMsg, topics.robot_views(robot), topics.STREAM
+                )
+                self.create_subscription(
+                    RobotCommand, topics.robot_command(robot), self.on_robot_command, topics.STREAM
+                )
+        else:
+            host.publishers[-1] = self.create_publisher(
+                wire.LocalViewBatch, topics.batch_views(host.name), topics.STREAM
+            )
+        self.hosts[host.name] = host
+        self.owner.update({robot: host for robot in ids.tolist()})
+        self.get_logger().info(
+            f"joined: {host.name} with {ids.size} robots "
+            f"({'per robot' if host.per_robot else 'batch'}); "
+            f"{len(self.owner)}/{self.scenario.robots} robots hosted"
+        )
+
+    def accept(self, tick: int, ids: np.ndarray, command: np.ndarray, said: Broadcast) -> None:
+        """Store the answers of robots `ids` to `tick` (late answers only in real time)."""
+        if self.mode == "lockstep" and tick != self.tick:
+            return
+        live = self.world.alive[ids]
+        ids, command, said = ids[live], command[live], said.take(live)
+        self.commands[ids] = command
+        self.broadcasts.put(ids, said)
+        self.answered[ids] = True
+        if ids.size:
+            self.owner[int(ids[0])].last_heard = time.monotonic()
+
+    def on_commands(self, msg: CommandBatch) -> None:
+        try:
+            ids, command, said = wire.commands_from_msg(msg)
+        except wire.WireError as error:
+            self.get_logger().warning(
+                f"malformed CommandBatch dropped: {error}", throttle_duration_sec=5.0
+            )
+            return
+        known = np.array([robot in self.owner for robot in ids.tolist()], bool)
+        self.accept(msg.tick, ids[known], command[known], said.take(known))
+
+    def on_robot_command(self, msg: RobotCommand) -> None:
+        try:
+            robot, command, said = wire.single_command_from_msg(msg, self.scenario.leaders)
+        except wire.WireError as error:
+            self.get_logger().warning(
+                f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
+            )
+            return
+        if robot in self.owner:
+            self.accept(msg.tick, np.array([robot]), command, said)
+
+    def on_report(self, msg: DisconnectionReport) -> None:
+        if not self.stop_reason:
+            self.stop_reason = (
+                f"evaluator reported disconnection at tick {msg.tick}"
+                if msg.disconnected
+                else "evaluator ended the run"
+            )
+
+    # --- one tick --------------------------------------------------------------------
+
+    def publish_views(self, view: LocalView, ids: np.ndarray, when: Time) -> None:
+        """Each host gets the views of its live robots."""
+        row = np.full(self.scenario.robots, -1)
+        row[ids] = np.arange(ids.size)
+        for host in self.hosts.values():
+            rows = row[host.ids]
+            rows = np.sort(rows[rows >= 0])
+            if host.lost or rows.size == 0:
+                continue
+            part = select(view, rows)
+            if host.per_robot:
+                for k, robot in enumerate(ids[rows].tolist()):
+                    single = select(part, np.array([k]))
+                    host.publishers[robot].publish(wire.single_view_to_msg(robot, single, when))
+            else:
+                senders, heard_row = distinct_senders(part)
+                host.publishers[-1].publish(
+                    wire.view_to_msg(
+                        ids[rows], part, senders, heard_row, self.broadcasts.take(senders), when
+                    )
+                )
+
+    def publish_state(self, when: Time) -> None:
+        w = self.world
+        truth = w.ground_truth()
+        self.clock.publish(Clock(clock=when))
+        if self.truth_every and truth.tick % self.truth_every == 0:
+            msg = GroundTruth()
+            msg.header.stamp = when
+            msg.tick, msg.time, msg.robots = truth.tick, truth.time, self.scenario.robots
+            msg.ids = wire.packed(truth.ids, np.uint32)
+            msg.x = wire.packed(truth.positions[:, 0], np.float64)
+            msg.y = wire.packed(truth.positions[:, 1], np.float64)
+            msg.theta = wire.packed(truth.headings, np.float64)
+            msg.vx = wire.packed(truth.velocities[:, 0], np.float64)
+            msg.vy = wire.packed(truth.velocities[:, 1], np.float64)
+            msg.leader_ids = wire.packed(truth.leader_ids, np.uint32)
+            msg.boundary = self.broadcasts.large_boundary[truth.ids].tolist()
+            msg.radio_range, msg.robot_radius = (
+                self.scenario.radio_range,
+                self.scenario.robot_radius,
+            )
+            self.truth.publish(msg)
+        if self.markers_every and truth.tick % self.markers_every == 0:
+            boundary = self.broadcasts.large_boundary[truth.ids]
+            self.markers.publish(
+                swarm_markers(truth, w.true_links, boundary, when, self.scenario.robot_radius)
+            )
+
+    def publish_failures(self, ids: np.ndarray, reason: str) -> None:
+        if ids.size:
+            msg = FailureEvent(tick=self.world.tick, reason=reason)
+            msg.header.stamp = stamp(self.world.time)
+            msg.ids = wire.packed(ids, np.uint32)
+            self.failures.publish(msg)
+
+    def wait_for_answers(
+        self, executor: SingleThreadedExecutor, live: np.ndarray, deadline: float
+    ) -> None:
+        while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
+            if self.mode == "lockstep" and self.answered[live].all():
+                return
+            executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
+
+    def drop_silent_hosts(self) -> None:
+        """Robots of a process silent for robot_timeout fail (leaders keep being dragged)."""
+        now = time.monotonic()
+        for host in self.hosts.values():
+            if host.lost or now - host.last_heard < self.robot_timeout:
+                continue
+            host.lost = True
+            self.silent[host.ids] = True
+            gone = host.ids[self.world.alive[host.ids] & (host.ids >= self.scenario.leaders)]
+            self.get_logger().error(
+                f"robot process {host.name} silent for {now - host.last_heard:.1f} s: "
+                f"{gone.size} robots fail (process_lost)"
+            )
+            self.world.remove(np.sort(gone))
+            self.publish_failures(np.sort(gone), "process_lost")
+
+    def run(self, executor: SingleThreadedExecutor) -> None:
+        """Wait for every robot to be hosted, then tick until the run ends."""
+        deadline = time.monotonic() + self.start_timeout
+        while len(self.owner) < self.scenario.robots and rclpy.ok():
+            if time.monotonic() > deadline:
+                raise TimeoutError(
+                    f"only {len(self.owner)} of {self.scenario.robots} robots "
+                    f"joined within {self.start_timeout} s"
+                )
+            executor.spin_once(timeout_sec=0.1)
+        for host in self.hosts.values():
+            host.last_heard = time.monotonic()
+        self.get_logger().info("all robots hosted; running")
+        limit = int(round(self.scenario.max_time * self.scenario.tick_rate))
+        period = 1.0 / self.scenario.tick_rate
+        next_tick = time.monotonic()
+        while rclpy.ok() and not self.stop_reason:
+            self.step_once(executor, period, next_tick)
+            next_tick += period
+            if self.world.tick > limit:
+                self.stop_reason = f"max_time {self.scenario.max_time} s reached"
+            elif len(self.world.ids) == 0:
+                self.stop_reason = "no robot left"
+        self.get_logger().info(
+            f"stopped at tick {self.world.tick} (t = {self.world.time:.2f} s): {self.stop_reason}; "
+            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost"
+        )
+
+    def step_once(self, executor: SingleThreadedExecutor, period: float, next_tick: float) -> None:
+        w = self.world
+        self.tick = w.tick
+        when = stamp(w.time)
+        sensing = w.sense()
+        self.publish_state(when)
+        view = assemble_views(sensing, self.broadcasts, self.tick)
+        self.answered[:] = False
+        self.publish_views(view, sensing.ids, when)
+        deadline = (
+            time.monotonic() + self.step_timeout if self.mode == "lockstep" else next_tick + period
+        )
+        live = sensing.ids[~self.silent[sensing.ids]]
+        self.wait_for_answers(executor, live, deadline)
+        if self.stop_reason:
+            return
+        missing = live[~self.answered[live]]
+        if self.mode == "lockstep" and missing.size:
+            self.lost_messages += missing.size
+            self.commands[missing] = 0.0
+        self.drop_silent_hosts()
+        failed = w.step(self.commands[w.ids])
+        self.publish_failures(failed, "random")
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    executor = SingleThreadedExecutor()
+    code = 0
+    try:
+        node = WorldNode()
+    except ConfigError as error:
+        print(f"world: bad parameter: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor.add_node(node)
+    try:
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        node.get_logger().info(f"interrupted at tick {node.world.tick}")
+    except TimeoutError as error:
+        node.get_logger().error(str(error))
+        code = 1
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
