@@ -1,0 +1,166 @@
+"""What a robot's rules may see (`LocalView`) and what a robot tells its neighbours (`Broadcast`).
+
+A real r-one senses, for each neighbour in radio range and line of sight, the neighbour's id,
+its position in the robot's own body frame (x forward, y left, metres) and its heading relative
+to the robot's own (radians), and it hears the public variables that neighbour broadcast on
+the previous tick. It knows its own odometry and whether it is a leader. Nothing else enters
+the rules: there is no shared frame, no world state and no list of all robots.
+
+Everything is batched. A view holds B robots and E directed links; link e is heard by robot
+`edge_robot[e]`, and links are sorted by receiving robot. One robot is a batch of size 1.
+Vectors inside a broadcast are in the *sender's* body frame; rules rotate them by
+`rel_heading` into their own frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+HOPS_UNKNOWN = int(np.iinfo(np.int32).max)
+"""Hop count of a robot that has not heard of the leader or boundary (also on the wire)."""
+
+
+@dataclass
+class Broadcast:
+    """The public variables of n robots, one row per robot (L = number of leaders).
+
+    velocity: (n, 2) m/s, own odometry in the sender's frame.
+    boundary: (n,) bool, the robot has an open sector (McLurkin and Demaine).
+    boundary_angle: (n,) rad, running average of open-sector angles along its boundary.
+    large_boundary: (n,) bool, on the exterior or on a hole too large to ignore.
+    leader_hops: (n, L) int32, minimum hop count to each leader.
+    leader_velocity: (n, L, 2) m/s, the leader's velocity passed down the hop tree.
+    leader_direction: (n, L, 2) unit vectors toward each leader, merged along the tree.
+    help: (n, L) help signal of leaders with too few neighbours, decaying per hop.
+    boundary_hops: (n,) int32, b(r), hops to the nearest large boundary.
+    thickness: (n,) int32, t(r), hops.
+    centre_hops: (n,) int32, h(r), hops to the circle centre that gave t(r).
+    thickness_ema: (n,) hops, exponential moving average of t(r).
+    density_raw: (n,) robots/m^2, own estimate.
+    density: (n,) robots/m^2, averaged with the neighbours' own estimates.
+    """
+
+    velocity: np.ndarray
+    boundary: np.ndarray
+    boundary_angle: np.ndarray
+    large_boundary: np.ndarray
+    leader_hops: np.ndarray
+    leader_velocity: np.ndarray
+    leader_direction: np.ndarray
+    help: np.ndarray
+    boundary_hops: np.ndarray
+    thickness: np.ndarray
+    centre_hops: np.ndarray
+    thickness_ema: np.ndarray
+    density_raw: np.ndarray
+    density: np.ndarray
+
+    @classmethod
+    def initial(cls, n: int, leaders: int) -> Broadcast:
+        """What a robot that has heard nothing yet broadcasts."""
+        return cls(
+            velocity=np.zeros((n, 2)),
+            boundary=np.zeros(n, bool),
+            boundary_angle=np.full(n, np.pi),
+            large_boundary=np.zeros(n, bool),
+            leader_hops=np.full((n, leaders), HOPS_UNKNOWN, np.int32),
+            leader_velocity=np.zeros((n, leaders, 2)),
+            leader_direction=np.zeros((n, leaders, 2)),
+            help=np.zeros((n, leaders)),
+            boundary_hops=np.full(n, HOPS_UNKNOWN, np.int32),
+            thickness=np.zeros(n, np.int32),
+            centre_hops=np.zeros(n, np.int32),
+            thickness_ema=np.zeros(n),
+            density_raw=np.zeros(n),
+            density=np.zeros(n),
+        )
+
+    @property
+    def leaders(self) -> int:
+        return self.leader_hops.shape[1]
+
+    def __len__(self) -> int:
+        return self.velocity.shape[0]
+
+    def take(self, rows: np.ndarray) -> Broadcast:
+        """The broadcasts of the given rows (an index array or a boolean mask)."""
+        return Broadcast(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+
+    def put(self, rows: np.ndarray, other: Broadcast) -> None:
+        """Overwrite the given rows with `other`'s rows, in order."""
+        for f in fields(self):
+            getattr(self, f.name)[rows] = getattr(other, f.name)
+
+    def valid_rows(self) -> np.ndarray:
+        """(n,) bool: rows whose numbers are finite and in range; others must be ignored."""
+        ok = np.ones(len(self), bool)
+        for f in fields(self):
+            rows = getattr(self, f.name).reshape(len(self), -1)
+            if rows.dtype.kind == "f":
+                ok &= np.isfinite(rows.sum(axis=1))
+            elif rows.dtype.kind == "i":
+                ok &= rows.min(axis=1, initial=0) >= 0
+        return ok
+
+    @staticmethod
+    def concatenate(parts: list[Broadcast]) -> Broadcast:
+        return Broadcast(
+            **{
+                f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                for f in fields(Broadcast)
+            }
+        )
+
+    def copy(self) -> Broadcast:
+        return replace(self, **{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+
+@dataclass
+class LocalView:
+    """The local views of B robots for one tick.
+
+    velocity: (B, 2) m/s, own velocity from odometry, body frame.
+    omega: (B,) rad/s, own turn rate from odometry.
+    leader: (B,) int, index of the leader this robot is, -1 for ordinary robots.
+    leader_command: (B, 2) m/s, body frame, the external motion of a leader (zero otherwise).
+    own: Broadcast (B rows), what each robot broadcast last tick (its own memory).
+    edge_robot: (E,) int, which robot of the batch hears link e; ascending.
+    neighbour_id: (E,) int, the neighbour's unique id.
+    rel_pos: (E, 2) m, the neighbour's position in the receiver's body frame.
+    rel_heading: (E,) rad, neighbour heading minus receiver heading.
+    heard: Broadcast (E rows), the neighbour's broadcast from the previous tick.
+    tick: the robot's own tick counter (60 per simulated second).
+    """
+
+    velocity: np.ndarray
+    omega: np.ndarray
+    leader: np.ndarray
+    leader_command: np.ndarray
+    own: Broadcast
+    edge_robot: np.ndarray
+    neighbour_id: np.ndarray
+    rel_pos: np.ndarray
+    rel_heading: np.ndarray
+    heard: Broadcast
+    tick: int = 0
+
+    @property
+    def robots(self) -> int:
+        return self.velocity.shape[0]
+
+    @property
+    def links(self) -> int:
+        return self.edge_robot.shape[0]
+
+    def only_links(self, keep: np.ndarray) -> LocalView:
+        """The same view with only the links where `keep` (E,) is true."""
+        return replace(
+            self,
+            edge_robot=self.edge_robot[keep],
+            neighbour_id=self.neighbour_id[keep],
+            rel_pos=self.rel_pos[keep],
+            rel_heading=self.rel_heading[keep],
+            heard=self.heard.take(keep),
+        )

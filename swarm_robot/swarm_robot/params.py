@@ -1,0 +1,157 @@
+"""Parameters of the controller and the strategy presets Base, Leader and All.
+
+Defaults follow the paper (Krupke et al., IROS 2015) and, where it is silent, the values of its
+authors' simulator (see the package README for the few places where we differ on purpose).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
+
+STRATEGIES = ("base", "leader", "all")
+
+
+class ParameterError(ValueError):
+    """A controller parameter is unknown or out of range."""
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Every weight and threshold of the controller.
+
+    Geometry
+        radio_range: m, neighbours are closer than this.
+        robot_radius: m.
+        max_speed: m/s, the command is capped at this length.
+    Combination: v_cmd = inertia * v + (1 - inertia) * sum_k weight_k * f_k (m/s).
+        inertia: share of the current velocity kept (Olfati-Saber modified).
+    Olfati-Saber flocking
+        flock_eps: sigma-norm epsilon; flock_a, flock_b: action function gains (a <= b);
+        flock_h: bump plateau (default robot_radius / radio_range);
+        flock_distance: m, desired lattice distance d; flock_unit: m, the length unit of the
+        sigma-norm (see swarm_robot.flocking).
+        weight_flocking, weight_consensus: weights of the lattice term and the velocity
+        consensus (averaged over neighbours).
+    Boundary detection (McLurkin and Demaine)
+        open_angle: rad, a gap between bearing-consecutive neighbours wider than this is open.
+        angle_smoothing: share of the own open-sector angle in the running boundary average.
+        small_hole_tolerance: rad, a boundary whose average angle is below pi minus this is a
+        small hole and ignored.
+    Boundary tension (Lee and McLurkin): weight_tension.
+    Leader forces
+        pursuit_hops: hops at which velocity matching has fully become pursuit.
+        direction_merge: share of the predecessor's leader direction in the merged direction.
+        leader_exponent: the combination weight is d_l^-exponent / sum d_l'^-exponent.
+        help_neighbours: a leader with fewer neighbours emits help = help_neighbours - n.
+        help_decay: factor per hop. weight_leader, weight_help. max_hops: beyond it, unknown.
+        leader_on_boundary: leader forces act on boundary robots too (the paper's simulator
+        applied them off the boundary only).
+    Thickness contraction
+        thickness_lambda: the lambda of t(r) (hops); thickness_ema: EMA factor of t(r);
+        weight_thickness: m/s per hop of smoothed thickness.
+    Density
+        density_target: robots/m^2; close_range: m, neighbours closer weigh close_weight.
+        weight_density.
+    Stages
+        use_leader, use_thickness, use_density: the mechanisms beyond Base.
+        warmup_ticks: ticks at the start with only flocking, boundary and density forces.
+    """
+
+    radio_range: float = 1.2
+    robot_radius: float = 0.05
+    max_speed: float = 1.0
+    inertia: float = 0.8
+    flock_eps: float = 1.0
+    flock_a: float = 5.0
+    flock_b: float = 8.0
+    flock_h: float = 0.05 / 1.2
+    flock_distance: float = 0.6
+    flock_unit: float = 0.1
+    weight_flocking: float = 0.1
+    weight_consensus: float = 1.0
+    open_angle: float = np.pi - 0.05
+    angle_smoothing: float = 0.1
+    small_hole_tolerance: float = np.pi / 8
+    weight_tension: float = 5.0
+    pursuit_hops: float = 5.0
+    direction_merge: float = 0.2
+    leader_exponent: float = 1.0
+    help_neighbours: int = 3
+    help_decay: float = 0.8
+    weight_leader: float = 1.0
+    weight_help: float = 0.3
+    leader_on_boundary: bool = True
+    max_hops: int = 1000
+    thickness_lambda: int = 2
+    thickness_ema: float = 0.98
+    weight_thickness: float = 0.05
+    density_target: float = 3.0
+    close_range: float = 0.15
+    close_weight: float = 2.0
+    weight_density: float = 0.1
+    use_leader: bool = True
+    use_thickness: bool = True
+    use_density: bool = True
+    warmup_ticks: int = 100
+
+    def __post_init__(self) -> None:
+        positive = (
+            "radio_range",
+            "robot_radius",
+            "max_speed",
+            "flock_eps",
+            "flock_a",
+            "flock_b",
+            "flock_distance",
+            "flock_unit",
+            "pursuit_hops",
+            "density_target",
+        )
+        for name in positive:
+            if not getattr(self, name) > 0:
+                raise ParameterError(f"{name} must be > 0, got {getattr(self, name)!r}")
+        for name in (
+            "inertia",
+            "angle_smoothing",
+            "direction_merge",
+            "help_decay",
+            "thickness_ema",
+            "flock_h",
+        ):
+            if not 0 <= getattr(self, name) <= 1:
+                raise ParameterError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if self.flock_a > self.flock_b:
+            raise ParameterError("flock_a must be <= flock_b")
+        if self.flock_distance >= self.radio_range:
+            raise ParameterError("flock_distance must be < radio_range")
+
+    @classmethod
+    def preset(cls, strategy: str, **overrides: object) -> ControllerParams:
+        """The paper's strategies: base = flocking + boundary + tension; leader = base +
+        leader forces; all = leader + thickness contraction + density."""
+        if strategy not in STRATEGIES:
+            raise ParameterError(
+                f"strategy must be one of {', '.join(STRATEGIES)}; got {strategy!r}"
+            )
+        stages = {
+            "base": (False, False, False),
+            "leader": (True, False, False),
+            "all": (True, True, True),
+        }[strategy]
+        base = cls(use_leader=stages[0], use_thickness=stages[1], use_density=stages[2])
+        return base.replace(**overrides)
+
+    def replace(self, **overrides: object) -> ControllerParams:
+        known = {f.name for f in fields(self)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise ParameterError(
+                f"unknown controller parameter(s) {', '.join(unknown)}; "
+                f"known: {', '.join(sorted(known))}"
+            )
+        return replace(self, **overrides)
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)

@@ -1,0 +1,198 @@
+"""The controller's mechanisms on constructed configurations whose answer is known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from views import build_view, hexagonal_patch, lattice_strip
+
+from swarm_robot import boundary, controller, density, leader
+from swarm_robot.gabriel import gabriel_links
+from swarm_robot.local_view import HOPS_UNKNOWN, Broadcast
+from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.params import ControllerParams
+
+ALL = ControllerParams.preset("all")
+
+
+def settle(
+    positions: np.ndarray,
+    ticks: int,
+    leaders: int = 1,
+    leader_ids=None,
+    headings=None,
+    params: ControllerParams = ALL,
+):
+    """Run the rules on a static configuration so public variables propagate; last decision."""
+    rng = np.random.default_rng(1)
+    headings = rng.uniform(-np.pi, np.pi, len(positions)) if headings is None else headings
+    broadcasts = Broadcast.initial(len(positions), leaders)
+    for _ in range(ticks):
+        view = build_view(
+            positions, headings, broadcasts=broadcasts, leaders=leaders, leader_ids=leader_ids
+        )
+        decision = controller.step(view, params)
+        broadcasts = decision.broadcast
+    return decision, view
+
+
+def test_boundary_of_hexagonal_patch_is_its_rim():
+    rings = 4
+    positions = hexagonal_patch(rings, 0.6)
+    decision, _ = settle(positions, 1)
+    rim = np.arange(len(positions)) >= 1 + 3 * rings * (rings - 1)
+    np.testing.assert_array_equal(decision.broadcast.boundary, rim)
+
+
+def test_large_hole_is_boundary_and_small_hole_is_ignored():
+    positions = hexagonal_patch(12, 0.6)
+    radius = np.linalg.norm(positions, axis=1)
+    with_big_hole = positions[radius > 3.5]
+    decision, _ = settle(with_big_hole, 200)
+    b = decision.broadcast
+    rim_of_hole = (np.linalg.norm(with_big_hole, axis=1) < 4.1) & b.boundary
+    assert rim_of_hole.sum() > 30
+    assert b.large_boundary[rim_of_hole].all()
+
+    positions = hexagonal_patch(6, 0.6)
+    radius = np.linalg.norm(positions, axis=1)
+    with_small_hole = positions[radius > 0.7]
+    decision, _ = settle(with_small_hole, 200)
+    b = decision.broadcast
+    rim_of_hole = (np.linalg.norm(with_small_hole, axis=1) < 1.3) & b.boundary
+    assert rim_of_hole.sum() >= 6
+    assert not b.large_boundary[rim_of_hole].any()
+    outer = np.linalg.norm(with_small_hole, axis=1) > 3.1
+    assert b.large_boundary[outer].all()
+
+
+def test_hop_counts_on_a_chain():
+    positions = np.column_stack((np.arange(8) * 1.0, np.zeros(8)))
+    decision, _ = settle(
+        positions, 10, leaders=2, leader_ids={0: 0, 7: 1}, params=ControllerParams.preset("leader")
+    )
+    hops = decision.broadcast.leader_hops
+    np.testing.assert_array_equal(hops[:, 0], np.arange(8))
+    np.testing.assert_array_equal(hops[:, 1], np.arange(8)[::-1])
+
+
+def test_unreachable_leader_stays_unknown():
+    positions = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0]])
+    decision, _ = settle(positions, 5, leaders=1, leader_ids={2: 0})
+    np.testing.assert_array_equal(decision.broadcast.leader_hops[:, 0], [HOPS_UNKNOWN] * 2 + [0])
+
+
+def test_leader_direction_points_to_the_leader_in_each_frame():
+    positions = np.column_stack((np.arange(6) * 1.0, np.zeros(6)))
+    headings = np.random.default_rng(3).uniform(-np.pi, np.pi, 6)
+    decision, _ = settle(positions, 10, leader_ids={0: 0}, headings=headings)
+    direction = decision.broadcast.leader_direction[1:, 0]
+    world = np.stack(
+        (
+            np.cos(headings[1:]) * direction[:, 0] - np.sin(headings[1:]) * direction[:, 1],
+            np.sin(headings[1:]) * direction[:, 0] + np.cos(headings[1:]) * direction[:, 1],
+        ),
+        axis=1,
+    )
+    np.testing.assert_allclose(world, np.tile([-1.0, 0.0], (5, 1)), atol=1e-12)
+
+
+def test_combination_weights_follow_inverse_hop_distance():
+    hops = np.array([[1, 3, HOPS_UNKNOWN]], np.int32)
+    weights = leader.combination_weights(hops, ALL)
+    np.testing.assert_allclose(weights, [[0.75, 0.25, 0.0]])
+
+
+def test_gabriel_neighbourhood_of_a_square_with_centre():
+    side = 0.8
+    square = np.array([[0, 0], [side, 0], [side, side], [0, side], [side / 2, side / 2]])
+    view = build_view(square)
+    kept = gabriel_links(view, Neighbourhood(view))
+    links = zip(view.edge_robot[kept], view.neighbour_id[kept], strict=True)
+    pairs = {(int(r), int(s)) for r, s in links}
+    sides = {(0, 1), (1, 2), (2, 3), (3, 0)}
+    spokes = {(k, 4) for k in range(4)}
+    expected = sides | {(b, a) for a, b in sides} | spokes | {(b, a) for a, b in spokes}
+    assert pairs == expected
+
+
+@pytest.mark.parametrize("rows", [3, 5, 7])
+def test_boundary_distance_and_thickness_on_a_strip(rows):
+    positions = lattice_strip(rows, 40, 0.6)
+    decision, _ = settle(positions, 60)
+    b = decision.broadcast
+    row = np.repeat(np.arange(rows), 40)
+    middle = (positions[:, 0] > 4) & (positions[:, 0] < 19)
+    expected_b = np.minimum(row, rows - 1 - row)
+    np.testing.assert_array_equal(b.boundary_hops[middle], expected_b[middle])
+    np.testing.assert_array_equal(b.thickness[middle], (rows - 1) // 2)
+    centre = middle & (expected_b == (rows - 1) // 2)
+    np.testing.assert_array_equal(b.centre_hops[centre], 0)
+    np.testing.assert_array_equal(b.centre_hops[middle], ((rows - 1) // 2 - expected_b)[middle])
+
+
+def test_density_force_attracts_to_sparse_and_repels_from_crowded():
+    positions = np.array([[0.0, 0.0], [0.5, 0.0]])
+    broadcasts = Broadcast.initial(2, 1)
+    view = build_view(positions, broadcasts=broadcasts)
+    nb = Neighbourhood(view)
+    view.heard.density[:] = ALL.density_target - 1.0
+    assert density.density_force(view, nb, ALL)[0, 0] > 0
+    view.heard.density[:] = ALL.density_target + 1.0
+    assert density.density_force(view, nb, ALL)[0, 0] < 0
+    view.heard.density[:] = ALL.density_target
+    assert density.density_force(view, nb, ALL)[0, 0] == 0
+
+
+def test_density_of_lattice_interior_counts_neighbours_over_disc():
+    positions = hexagonal_patch(5, 0.6)
+    view = build_view(positions * 1.0001)
+    nb = Neighbourhood(view)
+    state = boundary.detect(view, nb, ALL)
+    raw = density.raw_density(nb, state, ALL)
+    assert raw[0] == pytest.approx(12 / (np.pi * 1.2**2))
+
+
+def test_tension_pulls_a_corner_robot_inward():
+    positions = hexagonal_patch(3, 0.6)
+    decision, view = settle(positions, 1, params=ControllerParams.preset("base"))
+    nb = Neighbourhood(view)
+    state = boundary.detect(view, nb, ALL)
+    from swarm_robot.tension import tension_force
+
+    force = tension_force(view, state)
+    corner = int(np.argmax(np.linalg.norm(positions, axis=1)))
+    outward = positions[corner] / np.linalg.norm(positions[corner])
+    heading = view_heading(view, corner, positions)
+    world_force = np.array(
+        [
+            np.cos(heading) * force[corner, 0] - np.sin(heading) * force[corner, 1],
+            np.sin(heading) * force[corner, 0] + np.cos(heading) * force[corner, 1],
+        ]
+    )
+    assert np.dot(world_force, outward) < -0.1
+    interior = np.linalg.norm(positions, axis=1) < 1.0
+    assert np.all(force[interior] == 0)
+
+
+def view_heading(view, robot: int, positions: np.ndarray) -> float:
+    """The heading of `robot`, recovered from one neighbour's world and body-frame offsets."""
+    link = int(np.nonzero(view.edge_robot == robot)[0][0])
+    world = positions[view.neighbour_id[link]] - positions[robot]
+    body = view.rel_pos[link]
+    return float(np.arctan2(world[1], world[0]) - np.arctan2(body[1], body[0]))
+
+
+def test_malformed_broadcasts_are_ignored_and_counted():
+    positions = hexagonal_patch(2, 0.6)
+    broadcasts = Broadcast.initial(len(positions), 1)
+    broadcasts.velocity[3] = np.nan
+    broadcasts.leader_hops[5] = -7
+    view = build_view(positions, broadcasts=broadcasts)
+    decision = controller.step(view, ALL)
+    assert np.isfinite(decision.command).all()
+    heard_bad = np.isin(view.neighbour_id, [3, 5])
+    np.testing.assert_array_equal(
+        decision.ignored, np.bincount(view.edge_robot[heard_bad], minlength=len(positions))
+    )
+    assert decision.ignored.sum() > 0
