@@ -1,0 +1,56 @@
+"""A trial's configuration: the world's Scenario plus controller parameter overrides.
+
+A YAML trial file holds Scenario keys at the top level and, optionally, a `controller:`
+mapping of ControllerParams overrides (weights and thresholds), e.g.
+
+    robots: 400
+    leaders: 5
+    strategy: all
+    failure_rate: 0.002
+    controller:
+      weight_tension: 5.0
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from swarm_robot.params import ControllerParams, ParameterError
+from swarm_world.scenario import ConfigError, Scenario
+
+
+def controller_params(scenario: Scenario, overrides: dict | None = None) -> ControllerParams:
+    """The strategy preset of the scenario, sharing its geometry and limits, with overrides."""
+    try:
+        params = ControllerParams.preset(
+            scenario.strategy,
+            radio_range=scenario.radio_range,
+            robot_radius=scenario.robot_radius,
+            max_speed=scenario.max_speed,
+            warmup_ticks=scenario.warmup_ticks,
+        )
+        return params.replace(**(overrides or {}))
+    except (ParameterError, TypeError) as error:
+        raise ConfigError(f"controller: {error}") from error
+
+
+def load_trial(
+    path: str | Path | None, **scenario_overrides: object
+) -> tuple[Scenario, ControllerParams]:
+    """Scenario and controller parameters from an optional YAML file plus overrides."""
+    data: dict = {}
+    if path is not None:
+        try:
+            data = yaml.safe_load(Path(path).read_text()) or {}
+        except (OSError, yaml.YAMLError) as error:
+            raise ConfigError(f"cannot read trial config {path}: {error}") from error
+        if not isinstance(data, dict):
+            raise ConfigError(f"trial config {path} must be a mapping of keys to values")
+    overrides = data.pop("controller", None) or {}
+    if not isinstance(overrides, dict):
+        raise ConfigError("controller: must be a mapping of parameter names to values")
+    data.update({k: v for k, v in scenario_overrides.items() if v is not None})
+    scenario = Scenario.from_dict(data)
+    return scenario, controller_params(scenario, overrides)

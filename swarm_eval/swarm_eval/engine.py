@@ -1,0 +1,117 @@
+"""The headless engine: the world and every robot's rules in one process, at numpy speed.
+
+Each tick: the world senses (links, relative poses, odometry), every live robot's local view
+is assembled from that and the broadcasts of the previous tick, all robots decide in one
+batched call of the controller (the same code the ROS 2 robot nodes run), the world applies
+the commands, and the evaluator checks connectivity on the tick's noiseless links.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarm_eval.config import controller_params
+from swarm_eval.evaluation import Evaluator, Outcome
+from swarm_robot import controller
+from swarm_robot.local_view import Broadcast
+from swarm_robot.params import ControllerParams
+from swarm_world.medium import assemble_views
+from swarm_world.scenario import Scenario
+from swarm_world.world import World
+
+
+@dataclass
+class TrialResult:
+    """One trial, as `swarm-sim` prints it."""
+
+    strategy: str
+    robots: int
+    leaders: int
+    failure_rate: float
+    seed: int
+    disconnected: bool
+    t_disconnect: float
+    steps: int
+    alive: int
+    steiner_length: float
+    ratio_alive: float
+    ratio_all: float
+    leaders_split_t: float | None
+    wall_s: float
+    steps_per_s: float
+
+
+class Trial:
+    """One run of a scenario with a controller, from placement to disconnection."""
+
+    def __init__(self, scenario: Scenario, params: ControllerParams | None = None) -> None:
+        self.scenario = scenario
+        self.params = params or controller_params(scenario)
+        self.world = World(scenario)
+        self.broadcasts = Broadcast.initial(scenario.robots, scenario.leaders)
+        self.evaluator = Evaluator(scenario.robots, scenario.radio_range, scenario.robot_radius)
+        self.tick = 0
+
+    def step(self) -> Outcome | None:
+        """Advance one tick; the outcome once the swarm has disconnected."""
+        sensing = self.world.sense()
+        if self.tick >= self.scenario.warmup_ticks:
+            truth = self.world.ground_truth()
+            outcome = self.evaluator.observe(
+                self.tick,
+                truth.time,
+                truth.ids,
+                truth.positions,
+                truth.leader_ids,
+                self.world.true_links,
+            )
+            if outcome is not None:
+                return outcome
+        decision = controller.step(assemble_views(sensing, self.broadcasts, self.tick), self.params)
+        self.broadcasts.put(sensing.ids, decision.broadcast)
+        self.world.step(decision.command)
+        self.tick += 1
+        return None
+
+    def run(self, on_tick: Callable[[Trial], None] | None = None) -> TrialResult:
+        """Run to disconnection or max_time; `on_tick` is called after every tick."""
+        start = time.perf_counter()
+        limit = int(round(self.scenario.max_time * self.scenario.tick_rate))
+        outcome = None
+        while outcome is None and self.tick < limit:
+            outcome = self.step()
+            if on_tick is not None:
+                on_tick(self)
+        if outcome is None:
+            truth = self.world.ground_truth()
+            rows = np.searchsorted(truth.ids, truth.leader_ids)
+            outcome = self.evaluator.measure(
+                False, self.tick, truth.time, len(truth.ids), 1, truth.positions[rows]
+            )
+        wall = time.perf_counter() - start
+        return self.result(outcome, wall)
+
+    def result(self, outcome: Outcome, wall: float) -> TrialResult:
+        s = self.scenario
+        split = outcome.leaders_split_tick
+        return TrialResult(
+            strategy=s.strategy,
+            robots=s.robots,
+            leaders=s.leaders,
+            failure_rate=s.failure_rate,
+            seed=s.seed,
+            disconnected=outcome.disconnected,
+            t_disconnect=outcome.t_disconnect,
+            steps=self.tick,
+            alive=outcome.alive,
+            steiner_length=outcome.steiner_length,
+            ratio_alive=outcome.ratio_alive,
+            ratio_all=outcome.ratio_all,
+            leaders_split_t=split / s.tick_rate if split else None,
+            wall_s=wall,
+            steps_per_s=self.tick / wall if wall > 0 else 0.0,
+        )

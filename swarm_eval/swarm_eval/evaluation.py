@@ -1,0 +1,105 @@
+"""Disconnection and the paper's score.
+
+The communication graph of the live robots (range and line of sight, `swarm_world.radio`, the
+same model as the world) is watched every tick. A run's disconnection is the first tick at
+which that graph has more than one component; the first tick at which the leaders are no
+longer in one component is recorded too. At disconnection, with L the Euclidean Steiner
+minimal tree length of the leaders' positions,
+
+    ratio_alive = L / (alive * range),   ratio_all = L / (robots * range),
+
+to compare with 0.3215, the performance of the 3.11-approximation for relay placement.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from swarm_eval.steiner import steiner_length
+from swarm_world.radio import components, links
+
+APPROXIMATION_RATIO = 1 / 3.11
+"""0.3215: the 3.11-approximation of Efrat et al. for relay placement, as a ratio."""
+
+
+@dataclass
+class Outcome:
+    """The measured end of a run (lengths in m, times in simulated s)."""
+
+    disconnected: bool
+    tick: int
+    t_disconnect: float
+    alive: int
+    components: int
+    leaders_split_tick: int
+    leader_positions: list[list[float]]
+    steiner_length: float
+    ratio_alive: float
+    ratio_all: float
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+class Evaluator:
+    """Watches ground truth tick by tick and reports the first disconnection."""
+
+    def __init__(self, robots: int, radio_range: float, robot_radius: float) -> None:
+        self.robots = robots
+        self.radio_range = radio_range
+        self.robot_radius = robot_radius
+        self.leaders_split_tick = 0
+        self.outcome: Outcome | None = None
+
+    def observe(
+        self,
+        tick: int,
+        time: float,
+        ids: np.ndarray,
+        positions: np.ndarray,
+        leader_ids: np.ndarray,
+        link_pairs: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> Outcome | None:
+        """Check one tick: ids (m,) live robots, positions (m, 2) m, leader_ids (L,) global ids.
+
+        `link_pairs` (receiver, sender), indices into ids, may be passed when the caller already
+        has the noiseless links of these positions; otherwise they are computed here.
+        Returns the outcome at the first disconnection, None while connected.
+        """
+        if self.outcome is not None:
+            return self.outcome
+        receiver, sender = link_pairs or links(positions, self.radio_range, self.robot_radius)
+        count, labels = components(len(ids), receiver, sender)
+        leader_rows = np.searchsorted(ids, leader_ids)
+        if self.leaders_split_tick == 0 and np.unique(labels[leader_rows]).size > 1:
+            self.leaders_split_tick = tick
+        if count <= 1:
+            return None
+        self.outcome = self.measure(True, tick, time, len(ids), count, positions[leader_rows])
+        return self.outcome
+
+    def measure(
+        self,
+        disconnected: bool,
+        tick: int,
+        time: float,
+        alive: int,
+        count: int,
+        leader_positions: np.ndarray,
+    ) -> Outcome:
+        """The score of the leaders' positions at this tick."""
+        length = steiner_length(leader_positions)
+        return Outcome(
+            disconnected=disconnected,
+            tick=tick,
+            t_disconnect=time,
+            alive=alive,
+            components=count,
+            leaders_split_tick=self.leaders_split_tick,
+            leader_positions=leader_positions.tolist(),
+            steiner_length=length,
+            ratio_alive=length / (alive * self.radio_range),
+            ratio_all=length / (self.robots * self.radio_range),
+        )

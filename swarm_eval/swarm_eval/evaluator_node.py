@@ -1,0 +1,160 @@
+"""`ros2 run swarm_eval evaluator`: watches ground truth and reports the disconnection.
+
+It checks every tick after warm-up with the same evaluation code as the headless engine
+(swarm_eval.evaluation), publishes a DisconnectionReport (which tells the world to stop) and
+writes the result JSON, with the same fields as `swarm-sim` plus the final positions. A run
+that reaches max_time connected is reported with disconnected = false. Restarted in the middle
+of a run, it simply resumes from the next ground truth it receives.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Point
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from swarm_eval.evaluation import Evaluator, Outcome
+from swarm_msgs.msg import DisconnectionReport, GroundTruth
+from swarm_robot import topics
+from swarm_world.scenario import ConfigError, Scenario
+
+
+class EvaluatorNode(Node):
+    def __init__(self) -> None:
+        super().__init__("evaluator")
+        keys = {
+            "strategy": "all",
+            "seed": 0,
+            "failure_rate": 0.0,
+            "warmup_ticks": 100,
+            "max_time": 600.0,
+            "tick_rate": 60,
+        }
+        values = {k: self.declare_parameter(k, v).value for k, v in keys.items()}
+        self.scenario = Scenario.from_dict(values)
+        self.result_path = self.declare_parameter("result_path", "").value
+        self.evaluator: Evaluator | None = None
+        self.outcome: Outcome | None = None
+        self.final: GroundTruth | None = None
+        self.first_tick: int | None = None
+        self.started = time.monotonic()
+        self.report = self.create_publisher(
+            DisconnectionReport, topics.DISCONNECTION, topics.latched(1)
+        )
+        self.create_subscription(GroundTruth, topics.GROUND_TRUTH, self.on_truth, topics.TRUTH)
+        self.get_logger().info(
+            f"evaluator: watching {topics.GROUND_TRUTH}; result -> "
+            f"{self.result_path or '(no file)'}"
+        )
+
+    def on_truth(self, msg: GroundTruth) -> None:
+        if self.outcome is not None:
+            return
+        if self.evaluator is None:
+            self.evaluator = Evaluator(msg.robots, msg.radio_range, msg.robot_radius)
+            self.first_tick = msg.tick
+        ids = np.asarray(msg.ids, dtype=np.int64)
+        positions = np.column_stack((np.asarray(msg.x), np.asarray(msg.y)))
+        leaders = np.asarray(msg.leader_ids, dtype=np.int64)
+        s = self.scenario
+        if msg.tick >= s.warmup_ticks:
+            self.outcome = self.evaluator.observe(msg.tick, msg.time, ids, positions, leaders)
+        if self.outcome is None and msg.time >= s.max_time:
+            rows = np.searchsorted(ids, leaders)
+            self.outcome = self.evaluator.measure(
+                False, msg.tick, msg.time, ids.size, 1, positions[rows]
+            )
+        if self.outcome is not None:
+            self.final = msg
+            self.finish()
+
+    def finish(self) -> None:
+        out, msg, s = self.outcome, self.final, self.scenario
+        report = DisconnectionReport(
+            tick=out.tick,
+            time=out.t_disconnect,
+            disconnected=out.disconnected,
+            leaders_split_tick=out.leaders_split_tick,
+            robots=msg.robots,
+            alive=out.alive,
+            components=out.components,
+            steiner_length=out.steiner_length,
+            ratio_alive=out.ratio_alive,
+            ratio_all=out.ratio_all,
+            strategy=s.strategy,
+            seed=s.seed,
+            failure_rate=s.failure_rate,
+        )
+        report.header.stamp = msg.header.stamp
+        report.leader_positions = [Point(x=x, y=y) for x, y in out.leader_positions]
+        self.report.publish(report)
+        result = self.result(out, msg)
+        if self.result_path:
+            Path(self.result_path).write_text(json.dumps(result) + "\n")
+        self.get_logger().info(
+            f"{'disconnected' if out.disconnected else 'still connected'} at tick {out.tick} "
+            f"(t = {out.t_disconnect:.2f} s): alive {out.alive}, Steiner length "
+            f"{out.steiner_length:.3f} m, ratio_alive {out.ratio_alive:.4f}, "
+            f"ratio_all {out.ratio_all:.4f}"
+        )
+
+    def result(self, out: Outcome, msg: GroundTruth) -> dict:
+        """The `swarm-sim` fields, and the live robots' final positions."""
+        s = self.scenario
+        wall = time.monotonic() - self.started
+        split = out.leaders_split_tick
+        return {
+            "strategy": s.strategy,
+            "robots": msg.robots,
+            "leaders": len(msg.leader_ids),
+            "failure_rate": s.failure_rate,
+            "seed": s.seed,
+            "disconnected": out.disconnected,
+            "t_disconnect": out.t_disconnect,
+            "steps": out.tick,
+            "alive": out.alive,
+            "steiner_length": out.steiner_length,
+            "ratio_alive": out.ratio_alive,
+            "ratio_all": out.ratio_all,
+            "leaders_split_t": split / s.tick_rate if split else None,
+            "wall_s": wall,
+            "steps_per_s": (out.tick - (self.first_tick or 0)) / wall,
+            "ids": list(msg.ids),
+            "x": list(msg.x),
+            "y": list(msg.y),
+        }
+
+
+def main(argv: list[str] | None = None) -> int:
+    rclpy.init(args=argv)
+    try:
+        node = EvaluatorNode()
+    except ConfigError as error:
+        print(f"evaluator: bad parameter: {error}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok() and node.outcome is None:
+            executor.spin_once(timeout_sec=0.5)
+        for _ in range(10):
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
