@@ -9,6 +9,10 @@ CONSOLE_SCRIPTS = [
     "swarm-sweep = swarm_eval.sweep:main",
     "swarm-figure = swarm_eval.figures:main",
     "evaluator = swarm_eval.evaluator_node:main",
+    "recorder = swarm_eval.recorder_node:main",
+    "swarm-render = swarm_eval.render:main",
+    "swarm-bag-recover = swarm_eval.bag:main",
+    "swarm-launch = swarm_eval.launch:main",
 ]
 
 setup(

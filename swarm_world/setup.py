@@ -6,6 +6,7 @@ PACKAGE = "swarm_world"
 
 CONSOLE_SCRIPTS = [
     "world = swarm_world.world_node:main",
+    "ideal_world = swarm_world.ideal_world_node:main",
 ]
 
 setup(

@@ -20,6 +20,7 @@ from swarm_robot import controller
 from swarm_robot.local_view import Broadcast
 from swarm_robot.params import ControllerParams
 from swarm_world.medium import assemble_views
+from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import Scenario
 from swarm_world.world import World
 
@@ -48,10 +49,15 @@ class TrialResult:
 class Trial:
     """One run of a scenario with a controller, from placement to disconnection."""
 
-    def __init__(self, scenario: Scenario, params: ControllerParams | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        params: ControllerParams | None = None,
+        physics: type = DiscPhysics,
+    ) -> None:
         self.scenario = scenario
         self.params = params or controller_params(scenario)
-        self.world = World(scenario)
+        self.world = World(scenario, physics)
         self.broadcasts = Broadcast.initial(scenario.robots, scenario.leaders)
         self.evaluator = Evaluator(scenario.robots, scenario.radio_range, scenario.robot_radius)
         self.tick = 0

@@ -44,7 +44,7 @@ class EvaluatorNode(Node):
         self.outcome: Outcome | None = None
         self.final: GroundTruth | None = None
         self.first_tick: int | None = None
-        self.started = time.monotonic()
+        self.started = 0.0
         self.report = self.create_publisher(
             DisconnectionReport, topics.DISCONNECTION, topics.latched(1)
         )
@@ -60,6 +60,7 @@ class EvaluatorNode(Node):
         if self.evaluator is None:
             self.evaluator = Evaluator(msg.robots, msg.radio_range, msg.robot_radius)
             self.first_tick = msg.tick
+            self.started = time.monotonic()
         ids = np.asarray(msg.ids, dtype=np.int64)
         positions = np.column_stack((np.asarray(msg.x), np.asarray(msg.y)))
         leaders = np.asarray(msg.leader_ids, dtype=np.int64)

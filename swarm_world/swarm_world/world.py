@@ -76,7 +76,8 @@ def _rotate(vectors: FloatArray, angles: FloatArray) -> FloatArray:
 class World:
     """Simulated world for one trial, built from a ``Scenario``."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, physics: type = DiscPhysics) -> None:
+        """``physics``: the contact model, DiscPhysics (pymunk) or ideal.KinematicDiscs."""
         self.scenario = scenario
         s = scenario
         placement, actuation, failing, sensing = (
@@ -86,7 +87,7 @@ class World:
         half = s.placement_side / 2.0
         start = placement.uniform(-half, half, size=(s.robots, 2))
         headings = placement.uniform(-np.pi, np.pi, size=s.robots)
-        self.physics = DiscPhysics(start, headings, s.robot_radius)
+        self.physics = physics(start, headings, s.robot_radius)
         self.failures = Failures(s.robots, s.leaders, s.failure_rate, s.tick_rate, failing)
         self.trajectory = TRAJECTORIES[s.leader_trajectory](
             s.leaders, s.leader_speed, **s.leader_params

@@ -39,6 +39,7 @@ from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.ros_params import declare_dataclass
 from swarm_world.markers import swarm_markers
 from swarm_world.medium import assemble_views, distinct_senders, select
+from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import ConfigError, Scenario
 from swarm_world.world import World
 
@@ -65,7 +66,7 @@ def stamp(seconds: float) -> Time:
 class WorldNode(Node):
     """Owns the World; talks to robot processes only through local views and commands."""
 
-    def __init__(self) -> None:
+    def __init__(self, physics: type = DiscPhysics) -> None:
         super().__init__("world")
         values = declare_dataclass(self, Scenario(), skip=("leader_params",))
         self.scenario = Scenario.from_dict(values)
@@ -78,7 +79,7 @@ class WorldNode(Node):
         self.validate()
 
         s = self.scenario
-        self.world = World(s)
+        self.world = World(s, physics)
         self.broadcasts = Broadcast.initial(s.robots, s.leaders)
         self.commands = np.zeros((s.robots, 2))
         self.answered = np.zeros(s.robots, bool)
@@ -326,12 +327,12 @@ class WorldNode(Node):
         self.publish_failures(failed, "random")
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, physics: type = DiscPhysics) -> int:
     rclpy.init(args=argv)
     executor = SingleThreadedExecutor()
     code = 0
     try:
-        node = WorldNode()
+        node = WorldNode(physics)
     except ConfigError as error:
         print(f"world: bad parameter: {error}", file=sys.stderr)
         rclpy.try_shutdown()

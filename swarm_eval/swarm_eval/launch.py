@@ -1,0 +1,355 @@
+"""`swarm-launch`: start a whole distributed run as separate OS processes and wait for its end.
+
+World, N robot processes, the evaluator and (with --bag) the recorder, each a ROS 2
+executable with one params file, in a DDS domain of the run's own. Progress (simulated time,
+real-time factor, live robots) goes to stderr, each process's log to --log-dir, and the
+evaluator's result JSON to stdout. Ctrl-C stops every process cleanly. The exit code is the
+evaluator's; 1 if another process died before the end, 2 for bad arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from swarm_robot.params import ControllerParams, ParameterError
+from swarm_world.scenario import ConfigError, Scenario
+
+WORLDS = ("world", "ideal_world")
+
+
+@dataclass
+class Process:
+    name: str
+    argv: list[str]
+    log: Path
+    popen: subprocess.Popen | None = None
+    essential: bool = True
+    extra_env: dict[str, str] = field(default_factory=dict)
+
+    def start(self, env: dict[str, str]) -> None:
+        with self.log.open("w") as log:
+            self.popen = subprocess.Popen(
+                self.argv,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                env={**env, **self.extra_env},
+                start_new_session=True,
+            )
+
+    def poll(self) -> int | None:
+        return self.popen.poll()
+
+    def stop(self, sig: int = signal.SIGINT) -> None:
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(
+        prog="swarm-launch",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument(
+        "--params-file", help="ROS 2 params YAML (default: swarm_eval/config/<strategy>.yaml)"
+    )
+    ap.add_argument("--strategy", choices=("base", "leader", "all"))
+    ap.add_argument("--robots", type=int)
+    ap.add_argument("--leaders", type=int)
+    ap.add_argument("--failure-rate", type=float, help="probability per robot per simulated s")
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--max-time", type=float, help="simulated s")
+    ap.add_argument("--processes", type=int, default=2, help="robot processes (default 2)")
+    ap.add_argument("--mode", choices=("batch", "per_robot"), default="batch")
+    ap.add_argument("--realtime", action="store_true", help="tick at 60 Hz wall clock")
+    ap.add_argument("--world", choices=WORLDS, default="world", help="world executable")
+    ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: one of the run's own)")
+    ap.add_argument("--result", help="result JSON file (default: LOG_DIR/result.json)")
+    ap.add_argument("--bag", help="record a rosbag2 (MCAP) bag into this directory")
+    ap.add_argument("--log-dir", help="process logs (default: a new temporary directory)")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="extra parameter for every node, e.g. --set weight_tension=4.0",
+    )
+    return ap
+
+
+def shared_parameters(args: argparse.Namespace) -> dict:
+    """Parameters for every node: the params file's /** section, then the command line."""
+    path = args.params_file or default_params(args.strategy or "all")
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as error:
+        raise ConfigError(f"params file {path}: {error}") from error
+    shared = dict((data.get("/**") or {}).get("ros__parameters") or {})
+    cli = {
+        "strategy": args.strategy,
+        "robots": args.robots,
+        "leaders": args.leaders,
+        "failure_rate": args.failure_rate,
+        "seed": args.seed,
+        "max_time": args.max_time,
+    }
+    shared.update({k: v for k, v in cli.items() if v is not None})
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
+        shared[key] = yaml.safe_load(value)
+    check_keys(shared)
+    if args.processes < 1:
+        raise ConfigError("--processes: must be >= 1")
+    return shared
+
+
+NODE_KEYS = {
+    "use_sim_time",
+    "step_timeout",
+    "robot_timeout",
+    "start_timeout",
+    "truth_every",
+    "markers_every",
+    "silence_timeout",
+    "result_path",
+    "bag",
+    "topics",
+    "all_topics",
+}
+
+
+def check_keys(shared: dict) -> None:
+    """Reject unknown keys and bad values before anything starts."""
+    world = set(Scenario.__dataclass_fields__)
+    rules = set(ControllerParams.__dataclass_fields__)
+    unknown = sorted(set(shared) - world - rules - NODE_KEYS)
+    if unknown:
+        raise ConfigError(
+            f"{unknown[0]}: unknown parameter; allowed: scenario keys "
+            f"({', '.join(sorted(world))}), controller keys (see "
+            f"swarm_robot.params) and {', '.join(sorted(NODE_KEYS))}"
+        )
+    Scenario.from_dict({k: v for k, v in shared.items() if k in world})
+    try:
+        ControllerParams.preset(
+            shared.get("strategy", "all"), **{k: v for k, v in shared.items() if k in rules}
+        )
+    except (ParameterError, TypeError) as error:
+        raise ConfigError(f"controller: {error}") from error
+
+
+def default_params(strategy: str) -> str:
+    from ament_index_python.packages import get_package_share_directory
+
+    return str(Path(get_package_share_directory("swarm_eval")) / "config" / f"{strategy}.yaml")
+
+
+def plan(
+    args: argparse.Namespace, shared: dict, params_path: Path, log_dir: Path, result: Path
+) -> list[Process]:
+    """The processes of the run, in start order."""
+    robots, leaders = int(shared.get("robots", 400)), int(shared.get("leaders", 5))
+    ros = ["--ros-args", "--params-file", str(params_path)]
+    sim_time = ["-p", "use_sim_time:=true"]
+    mode = ["-p", f"mode:={'realtime' if args.realtime else 'lockstep'}"]
+    procs = [Process("world", [args.world, *ros, *mode], log_dir / "world.log")]
+    bounds = [round(k * robots / args.processes) for k in range(args.processes + 1)]
+    for k in range(args.processes):
+        first, count = bounds[k], bounds[k + 1] - bounds[k]
+        if count:
+            procs.append(
+                Process(
+                    f"robots_{k}",
+                    [
+                        "robots",
+                        *ros,
+                        *sim_time,
+                        "-p",
+                        f"first_id:={first}",
+                        "-p",
+                        f"count:={count}",
+                        "-p",
+                        f"leaders:={leaders}",
+                        "-p",
+                        f"mode:={args.mode}",
+                        "-p",
+                        f"process_name:=robots_{k}",
+                    ],
+                    log_dir / f"robots_{k}.log",
+                )
+            )
+    procs.append(
+        Process(
+            "evaluator",
+            ["evaluator", *ros, *sim_time, "-p", f"result_path:={result}"],
+            log_dir / "evaluator.log",
+        )
+    )
+    if args.bag:
+        procs.append(
+            Process(
+                "recorder",
+                ["recorder", *ros, *sim_time, "-p", f"bag:={args.bag}"],
+                log_dir / "recorder.log",
+            )
+        )
+    return procs
+
+
+class Progress:
+    """Simulated time and live robots from /clock and /swarm/failures, once every 2 s."""
+
+    def __init__(self, robots: int) -> None:
+        import rclpy
+        from rclpy.node import Node
+        from rosgraph_msgs.msg import Clock
+
+        from swarm_msgs.msg import FailureEvent
+        from swarm_robot import topics
+
+        rclpy.init()
+        self.node = Node("swarm_launch")
+        self.robots, self.alive, self.sim = robots, robots, 0.0
+        self.node.create_subscription(Clock, "/clock", self.on_clock, topics.reliable(10))
+        self.node.create_subscription(
+            FailureEvent, topics.FAILURES, self.on_failure, topics.latched()
+        )
+        self.last, self.last_sim = time.monotonic(), 0.0
+
+    def on_clock(self, msg) -> None:
+        self.sim = msg.clock.sec + msg.clock.nanosec * 1e-9
+
+    def on_failure(self, msg) -> None:
+        self.alive -= len(msg.ids)
+
+    def spin(self, seconds: float) -> None:
+        import rclpy
+
+        rclpy.spin_once(self.node, timeout_sec=seconds)
+        now = time.monotonic()
+        if now - self.last >= 2.0:
+            factor = (self.sim - self.last_sim) / (now - self.last)
+            self.last, self.last_sim = now, self.sim
+            print(
+                f"swarm-launch: t = {self.sim:7.1f} s sim, {factor:5.2f}x real time, "
+                f"{self.alive}/{self.robots} robots alive",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def stop_all(procs: list[Process], grace: float = 10.0) -> None:
+    for proc in procs:
+        proc.stop(signal.SIGINT)
+    deadline = time.monotonic() + grace
+    for proc in procs:
+        try:
+            proc.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.stop(signal.SIGKILL)
+            proc.popen.wait()
+
+
+def supervise(procs: list[Process], progress: Progress, grace: float = 15.0) -> int:
+    """Wait for the evaluator's exit code; 1 if another process fails first. The world ends
+    by itself (code 0) once the evaluator has reported, so that is no failure."""
+    evaluator = next(p for p in procs if p.name == "evaluator")
+    world_done: float | None = None
+    while True:
+        progress.spin(0.2)
+        code = evaluator.poll()
+        if code is not None:
+            return code
+        for proc in procs:
+            code = proc.poll()
+            if code is None or proc is evaluator:
+                continue
+            if code == 0 and proc.name == "world":
+                world_done = world_done or time.monotonic()
+                continue
+            print(
+                f"swarm-launch: {proc.name} exited with code {code} before the end; see {proc.log}",
+                file=sys.stderr,
+            )
+            return 1
+        if world_done and time.monotonic() - world_done > grace:
+            print(
+                "swarm-launch: the world stopped but the evaluator did not report", file=sys.stderr
+            )
+            return 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        shared = shared_parameters(args)
+    except ConfigError as error:
+        print(f"swarm-launch: {error}", file=sys.stderr)
+        return 2
+    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="swarm-launch-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    result = Path(args.result or log_dir / "result.json")
+    result.unlink(missing_ok=True)
+    params_path = log_dir / "params.yaml"
+    params_path.write_text(yaml.safe_dump({"/**": {"ros__parameters": shared}}))
+    missing = [
+        p.argv[0]
+        for p in plan(args, shared, params_path, log_dir, result)
+        if shutil.which(p.argv[0]) is None
+    ]
+    if missing:
+        print(
+            f"swarm-launch: executables not found: {', '.join(missing)} (source env.sh)",
+            file=sys.stderr,
+        )
+        return 2
+    domain = args.domain_id if args.domain_id is not None else 100 + os.getpid() % 100
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    env = dict(os.environ)
+    procs = plan(args, shared, params_path, log_dir, result)
+    print(
+        f"swarm-launch: domain {domain}, {len(procs)} processes, logs in {log_dir}", file=sys.stderr
+    )
+    progress = Progress(int(shared.get("robots", 400)))
+    for proc in procs:
+        proc.start(env)
+    code = 1
+    try:
+        code = supervise(procs, progress)
+    except KeyboardInterrupt:
+        print("swarm-launch: interrupted; stopping every process", file=sys.stderr)
+        code = 130
+    finally:
+        stop_all(procs)
+        progress.close()
+    if result.exists():
+        summary = json.loads(result.read_text())
+        print(json.dumps({k: v for k, v in summary.items() if k not in ("ids", "x", "y")}))
+    elif code == 0:
+        print("swarm-launch: the evaluator wrote no result", file=sys.stderr)
+        code = 1
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
