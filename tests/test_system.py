@@ -1,0 +1,221 @@
+"""The distributed system: real world, robot and evaluator processes over real DDS.
+
+Each run is small (a few dozen robots) and must reproduce the headless engine exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarm_eval.config import load_trial
+from swarm_eval.engine import Trial
+from swarm_world.ideal import KinematicDiscs
+from swarm_world.physics import DiscPhysics
+
+pytestmark = pytest.mark.timeout(300)
+
+
+def launch(tmp_path: Path, domain: int, *args: str, timeout: float = 240) -> dict:
+    """Run swarm-launch to its end; the result JSON it wrote (with final positions)."""
+    log_dir = tmp_path / "logs"
+    done = subprocess.run(
+        ["swarm-launch", "--log-dir", str(log_dir), "--domain-id", str(domain), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        stdin=subprocess.DEVNULL,
+    )
+    assert done.returncode == 0, done.stderr + "".join(
+        f"\n--- {log.name}\n{log.read_text()[-3000:]}" for log in log_dir.glob("*.log")
+    )
+    printed = json.loads(done.stdout.strip().splitlines()[-1])
+    full = json.loads((log_dir / "result.json").read_text())
+    assert printed == {k: v for k, v in full.items() if k not in ("ids", "x", "y")}
+    return full
+
+
+def headless(physics: type = DiscPhysics, **scenario: object) -> tuple[dict, np.ndarray]:
+    """The same trial in the headless engine: its result and the final live positions."""
+    s, params = load_trial(None, **scenario)
+    trial = Trial(s, params, physics)
+    result = trial.run()
+    truth = trial.world.ground_truth()
+    return vars(result), truth.positions
+
+
+def assert_same_run(distributed: dict, reference: dict, positions: np.ndarray) -> None:
+    for key in ("disconnected", "steps", "alive", "t_disconnect"):
+        assert distributed[key] == reference[key], key
+    assert distributed["steiner_length"] == pytest.approx(reference["steiner_length"], abs=1e-9)
+    final = np.column_stack((distributed["x"], distributed["y"]))
+    np.testing.assert_allclose(final, positions, atol=1e-9)
+
+
+def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
+    trial = dict(strategy="all", robots=60, leaders=3, max_time=40.0, seed=0)
+    distributed = launch(
+        tmp_path,
+        ros_domain_id,
+        "--robots",
+        "60",
+        "--leaders",
+        "3",
+        "--max-time",
+        "40",
+        "--processes",
+        "2",
+        "--seed",
+        "0",
+    )
+    reference, positions = headless(**trial)
+    assert distributed["disconnected"]
+    assert_same_run(distributed, reference, positions)
+
+
+def test_per_robot_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
+    trial = dict(strategy="all", robots=8, leaders=2, max_time=20.0, seed=0, failure_rate=0.05)
+    distributed = launch(
+        tmp_path,
+        ros_domain_id,
+        "--robots",
+        "8",
+        "--leaders",
+        "2",
+        "--max-time",
+        "20",
+        "--failure-rate",
+        "0.05",
+        "--mode",
+        "per_robot",
+        "--processes",
+        "2",
+    )
+    reference, positions = headless(**trial)
+    assert distributed["disconnected"]
+    assert distributed["alive"] < 8
+    assert_same_run(distributed, reference, positions)
+
+
+def test_swapped_ideal_world_runs_the_same_robots(tmp_path, ros_domain_id):
+    trial = dict(strategy="leader", robots=30, leaders=2, max_time=40.0, seed=2)
+    distributed = launch(
+        tmp_path,
+        ros_domain_id,
+        "--world",
+        "ideal_world",
+        "--strategy",
+        "leader",
+        "--robots",
+        "30",
+        "--leaders",
+        "2",
+        "--max-time",
+        "40",
+        "--seed",
+        "2",
+    )
+    reference, positions = headless(KinematicDiscs, **trial)
+    pymunk_reference, _ = headless(**trial)
+    assert distributed["disconnected"]
+    assert_same_run(distributed, reference, positions)
+    assert distributed["steps"] != pymunk_reference["steps"]
+
+
+def start(name: str, argv: list[str], log_dir: Path, env: dict) -> subprocess.Popen:
+    return subprocess.Popen(
+        argv,
+        stdout=(log_dir / f"{name}.log").open("w"),
+        stderr=subprocess.STDOUT,
+        env=env,
+        stdin=subprocess.DEVNULL,
+    )
+
+
+def test_robot_process_started_after_the_world_joins(tmp_path, ros_domain_id):
+    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain_id)}
+    common = ["-p", "robots:=20", "-p", "leaders:=2", "-p", "max_time:=30.0"]
+    result = tmp_path / "result.json"
+    procs = [
+        start("world", ["world", "--ros-args", *common], tmp_path, env),
+        start(
+            "evaluator",
+            ["evaluator", "--ros-args", *common, "-p", f"result_path:={result}"],
+            tmp_path,
+            env,
+        ),
+        start(
+            "robots_a",
+            [
+                "robots",
+                "--ros-args",
+                "-p",
+                "first_id:=0",
+                "-p",
+                "count:=10",
+                "-p",
+                "leaders:=2",
+                "-p",
+                "process_name:=a",
+            ],
+            tmp_path,
+            env,
+        ),
+    ]
+    try:
+        time.sleep(4.0)
+        assert procs[0].poll() is None, "the world must wait for the missing robots"
+        procs.append(
+            start(
+                "robots_b",
+                [
+                    "robots",
+                    "--ros-args",
+                    "-p",
+                    "first_id:=10",
+                    "-p",
+                    "count:=10",
+                    "-p",
+                    "leaders:=2",
+                    "-p",
+                    "process_name:=b",
+                ],
+                tmp_path,
+                env,
+            )
+        )
+        assert procs[1].wait(timeout=180) == 0
+        assert procs[0].wait(timeout=30) == 0
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.terminate()
+                proc.wait(timeout=30)
+    reference, positions = headless(strategy="all", robots=20, leaders=2, max_time=30.0)
+    distributed = json.loads(result.read_text())
+    assert_same_run(distributed, reference, positions)
+    world_log = (tmp_path / "world.log").read_text()
+    assert "joined: a with 10 robots" in world_log and "joined: b with 10 robots" in world_log
+
+
+def test_bad_parameters_exit_2(tmp_path, ros_domain_id):
+    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain_id)}
+    for argv, needle in [
+        (["world", "--ros-args", "-p", "radio_range:=-1.0"], "radio_range"),
+        (["world", "--ros-args", "-p", "leaders:=9", "-p", "robots:=5"], "leaders"),
+        (["robots", "--ros-args", "-p", "strategy:=fast"], "strategy"),
+        (["evaluator", "--ros-args", "-p", "failure_rate:=2.0"], "failure_rate"),
+        ([sys.executable, "-m", "swarm_eval.launch", "--set", "colour=blue"], "colour"),
+    ]:
+        done = subprocess.run(
+            argv, capture_output=True, text=True, env=env, timeout=60, stdin=subprocess.DEVNULL
+        )
+        assert done.returncode == 2, (argv, done.stderr)
+        assert needle in done.stderr, (argv, done.stderr)
