@@ -196,3 +196,11 @@ def test_malformed_broadcasts_are_ignored_and_counted():
         decision.ignored, np.bincount(view.edge_robot[heard_bad], minlength=len(positions))
     )
     assert decision.ignored.sum() > 0
+
+
+def test_a_robot_alone_decides_without_neighbours():
+    view = build_view(np.zeros((1, 2)), leaders=2)
+    decision = controller.step(view, ALL)
+    assert decision.broadcast.boundary[0]
+    np.testing.assert_array_equal(decision.broadcast.leader_hops, [[HOPS_UNKNOWN] * 2])
+    assert np.isfinite(decision.command).all()

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.neighbourhood import Neighbourhood, at
 from swarm_robot.params import ControllerParams
 
 
@@ -66,7 +66,7 @@ def detect(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> BoundaryS
     best = is_open & (open_gap == widest[view.edge_robot])
     left = nb.min(np.where(best, links, view.links), view.links)
     left = np.where(left < view.links, left, -1)
-    right = np.where(left >= 0, nb.next_by_bearing[np.maximum(left, 0)], -1)
+    right = at(nb.next_by_bearing, left, -1)
     widest = np.where(lonely, 2 * np.pi, widest)
 
     closed_count = nb.sum((~is_open).astype(float))
@@ -90,9 +90,8 @@ def running_angle(
     own = view.own.boundary_angle
 
     def heard(link: np.ndarray) -> np.ndarray:
-        safe = np.maximum(link, 0)
-        usable = (link >= 0) & view.heard.boundary[safe]
-        return np.where(usable, view.heard.boundary_angle[safe], own)
+        usable = at(view.heard.boundary, link, False)
+        return np.where(usable, at(view.heard.boundary_angle, link), own)
 
     mixed = (own + heard(left) + heard(right)) / 3.0
     updated = p.angle_smoothing * gap + (1.0 - p.angle_smoothing) * mixed

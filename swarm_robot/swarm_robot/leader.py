@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
-from swarm_robot.neighbourhood import Neighbourhood, rotate, unit
+from swarm_robot.neighbourhood import Neighbourhood, at, rotate, unit
 from swarm_robot.params import ControllerParams
 
 
@@ -41,7 +41,7 @@ def hop_tree(
     heard = view.heard.leader_hops.astype(np.int64)
     known = heard < min(p.max_hops, HOPS_UNKNOWN)
     pred = nb.argmin(nb.tie_key(np.where(known, heard, 0)), known)
-    best = heard[np.maximum(pred, 0), np.arange(heard.shape[1])]
+    best = at(heard, pred, 0, np.arange(heard.shape[1]))
     hops = np.where(pred >= 0, best + 1, HOPS_UNKNOWN)
     hops = np.where(hops > p.max_hops, HOPS_UNKNOWN, hops)
     robot = np.nonzero(view.leader >= 0)[0]
@@ -53,20 +53,18 @@ def hop_tree(
 def propagate(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> LeaderState:
     """The three public variables per leader, and the help signal."""
     hops, pred = hop_tree(view, nb, p)
-    link = np.maximum(pred, 0)
     column = np.arange(hops.shape[1])[None, :]
-    has_pred = (pred >= 0)[..., None]
-    turn = view.rel_heading[link]
-
-    velocity = np.where(has_pred, rotate(view.heard.leader_velocity[link, column], turn), 0.0)
-    toward = nb.direction[link]
-    pred_is_leader = (view.heard.leader_hops[link, column] == 0)[..., None]
+    heard = view.heard
+    turn = at(view.rel_heading, pred)
+    velocity = rotate(at(heard.leader_velocity, pred, 0, column), turn)
+    toward = at(nb.direction, pred)
+    pred_is_leader = (at(heard.leader_hops, pred, -1, column) == 0)[..., None]
     merged = unit(
         (1 - p.direction_merge) * toward
-        + p.direction_merge * rotate(view.heard.leader_direction[link, column], turn)
+        + p.direction_merge * rotate(at(heard.leader_direction, pred, 0, column), turn)
     )
-    direction = np.where(has_pred, np.where(pred_is_leader, toward, merged), 0.0)
-    help_signal = np.where(pred >= 0, p.help_decay * view.heard.help[link, column], 0.0)
+    direction = np.where(pred_is_leader, toward, merged)
+    help_signal = p.help_decay * at(heard.help, pred, 0, column)
 
     robot = np.nonzero(view.leader >= 0)[0]
     own = view.leader[robot]

@@ -97,7 +97,8 @@ class Broadcast:
         """(n,) bool: rows whose numbers are finite and in range; others must be ignored."""
         ok = np.ones(len(self), bool)
         for f in fields(self):
-            rows = getattr(self, f.name).reshape(len(self), -1)
+            value = getattr(self, f.name)
+            rows = value.reshape(len(self), int(np.prod(value.shape[1:])))
             if rows.dtype.kind == "f":
                 ok &= np.isfinite(rows.sum(axis=1))
             elif rows.dtype.kind == "i":

@@ -28,6 +28,16 @@ def unit(vectors: np.ndarray) -> np.ndarray:
     return np.divide(vectors, norm, out=np.zeros_like(vectors), where=norm > 0)
 
 
+def at(
+    values: np.ndarray, link: np.ndarray, fill: float | int = 0, column: np.ndarray | None = None
+) -> np.ndarray:
+    """values[link] (or values[link, column]) for link indices, `fill` where link = -1, also
+    when there are no links at all (E = 0)."""
+    pad = np.full((1, *values.shape[1:]), fill, dtype=values.dtype)
+    padded = np.concatenate((values, pad))
+    return padded[link] if column is None else padded[link, column]
+
+
 @dataclass
 class Neighbourhood:
     """Derived link geometry of one view: distances, bearings, segments and link pairs."""

@@ -13,11 +13,11 @@ import numpy as np
 
 from swarm_robot.boundary import BoundaryState
 from swarm_robot.local_view import LocalView
+from swarm_robot.neighbourhood import at
 
 
 def tension_force(view: LocalView, state: BoundaryState) -> np.ndarray:
     """(B, 2) m, toward the midpoint of the two boundary neighbours (zero off the boundary)."""
     has_pair = (state.left >= 0) & (state.right >= 0) & (state.left != state.right)
-    left = view.rel_pos[np.maximum(state.left, 0)]
-    right = view.rel_pos[np.maximum(state.right, 0)]
+    left, right = at(view.rel_pos, state.left), at(view.rel_pos, state.right)
     return np.where(has_pair[:, None], 0.5 * (left + right), 0.0)

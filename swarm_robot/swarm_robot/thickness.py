@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
-from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.neighbourhood import Neighbourhood, at
 from swarm_robot.params import ControllerParams
 
 
@@ -51,9 +51,7 @@ def thickness(
     same = reduced & (t_n == t[view.edge_robot])
     pred = nb.argmin(nb.tie_key(h_n)[:, None], same[:, None])[:, 0]
     centre = t == b_known
-    h = np.where(
-        centre, 0, np.where(pred >= 0, h_n[np.maximum(pred, 0)] + 1, t + p.thickness_lambda + 1)
-    )
+    h = np.where(centre, 0, np.where(pred >= 0, at(h_n, pred) + 1, t + p.thickness_lambda + 1))
     pred = np.where(centre, -1, pred)
 
     ema = p.thickness_ema * view.own.thickness_ema + (1 - p.thickness_ema) * t
@@ -65,5 +63,5 @@ def compression_force(
 ) -> np.ndarray:
     """(B, 2) hops, ema(t) * unit(q_pred) for robots of large boundaries with t > 1."""
     active = large & (state.thickness > 1) & (state.pred >= 0)
-    toward = nb.direction[np.maximum(state.pred, 0)]
+    toward = at(nb.direction, state.pred)
     return np.where(active[:, None], state.ema[:, None] * toward, 0.0)
