@@ -6,7 +6,6 @@ Each run is small (a few dozen robots) and must reproduce the headless engine ex
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import time
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import ros_env, start, stop
 
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
@@ -129,18 +129,8 @@ def test_swapped_ideal_world_runs_the_same_robots(tmp_path, ros_domain_id):
     assert distributed["steps"] != pymunk_reference["steps"]
 
 
-def start(name: str, argv: list[str], log_dir: Path, env: dict) -> subprocess.Popen:
-    return subprocess.Popen(
-        argv,
-        stdout=(log_dir / f"{name}.log").open("w"),
-        stderr=subprocess.STDOUT,
-        env=env,
-        stdin=subprocess.DEVNULL,
-    )
-
-
 def test_robot_process_started_after_the_world_joins(tmp_path, ros_domain_id):
-    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain_id)}
+    env = ros_env(ros_domain_id)
     common = ["-p", "robots:=20", "-p", "leaders:=2", "-p", "max_time:=30.0"]
     result = tmp_path / "result.json"
     procs = [
@@ -194,10 +184,7 @@ def test_robot_process_started_after_the_world_joins(tmp_path, ros_domain_id):
         assert procs[1].wait(timeout=180) == 0
         assert procs[0].wait(timeout=30) == 0
     finally:
-        for proc in procs:
-            if proc.poll() is None:
-                proc.terminate()
-                proc.wait(timeout=30)
+        stop(procs)
     reference, positions = headless(strategy="all", robots=20, leaders=2, max_time=30.0)
     distributed = json.loads(result.read_text())
     assert_same_run(distributed, reference, positions)
@@ -206,7 +193,7 @@ def test_robot_process_started_after_the_world_joins(tmp_path, ros_domain_id):
 
 
 def test_bad_parameters_exit_2(tmp_path, ros_domain_id):
-    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_domain_id)}
+    env = ros_env(ros_domain_id)
     for argv, needle in [
         (["world", "--ros-args", "-p", "radio_range:=-1.0"], "radio_range"),
         (["world", "--ros-args", "-p", "leaders:=9", "-p", "robots:=5"], "leaders"),

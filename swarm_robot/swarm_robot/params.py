@@ -97,6 +97,12 @@ class ControllerParams:
     warmup_ticks: int = 100
 
     def __post_init__(self) -> None:
+        for f in fields(self):
+            value, kind = getattr(self, f.name), type(f.default)
+            if kind is float and isinstance(value, int) and not isinstance(value, bool):
+                object.__setattr__(self, f.name, float(value))
+            elif not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+                raise ParameterError(f"{f.name} must be a {kind.__name__}, got {value!r}")
         positive = (
             "radio_range",
             "robot_radius",

@@ -1,0 +1,222 @@
+"""Faults made to happen for real: killed processes, noise and loss, bad input, bad config."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import psutil
+import pytest
+from processes import ros_env, start, stop, wait_for_line
+
+from swarm_eval.config import load_trial
+from swarm_eval.engine import Trial
+from swarm_world.medium import assemble_views
+
+pytestmark = pytest.mark.timeout(300)
+
+FAST_TIMEOUTS = ["-p", "step_timeout:=0.5", "-p", "robot_timeout:=2.0"]
+
+
+def small_run(tmp_path, env, mode: str = "lockstep", max_time: float = 60.0):
+    """World, two robot processes of 20 robots each and the evaluator; their Popen objects."""
+    common = ["-p", "robots:=40", "-p", "leaders:=3", "-p", f"max_time:={max_time}"]
+    result = tmp_path / "result.json"
+    procs = {
+        "world": start(
+            "world",
+            ["world", "--ros-args", *common, *FAST_TIMEOUTS, "-p", f"mode:={mode}"],
+            tmp_path,
+            env,
+        ),
+        "evaluator": start(
+            "evaluator",
+            ["evaluator", "--ros-args", *common, "-p", f"result_path:={result}"],
+            tmp_path,
+            env,
+        ),
+    }
+    for k, first in enumerate((0, 20)):
+        procs[f"robots_{k}"] = start(
+            f"robots_{k}",
+            [
+                "robots",
+                "--ros-args",
+                "-p",
+                f"first_id:={first}",
+                "-p",
+                "count:=20",
+                "-p",
+                "leaders:=3",
+                "-p",
+                f"process_name:=r{k}",
+                "-p",
+                "silence_timeout:=3.0",
+            ],
+            tmp_path,
+            env,
+        )
+    return procs, result
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_killed_robot_process_fails_its_robots_and_the_run_ends(tmp_path, ros_domain_id, mode):
+    procs, result = small_run(tmp_path, ros_env(ros_domain_id), mode)
+    try:
+        wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
+        time.sleep(3.0)
+        procs["robots_1"].send_signal(signal.SIGKILL)
+        assert procs["evaluator"].wait(timeout=120) == 0
+    finally:
+        stop(list(procs.values()))
+    world_log = (tmp_path / "world.log").read_text()
+    assert "robot process r1 silent" in world_log
+    assert "20 robots fail (process_lost)" in world_log
+    outcome = json.loads(result.read_text())
+    assert outcome["alive"] <= 20
+    assert set(outcome["ids"]).isdisjoint(range(20, 40))
+
+
+def test_restarted_evaluator_resumes_from_ground_truth(tmp_path, ros_domain_id):
+    env = ros_env(ros_domain_id)
+    procs, result = small_run(tmp_path, env)
+    try:
+        wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
+        time.sleep(2.0)
+        procs["evaluator"].send_signal(signal.SIGKILL)
+        procs["evaluator"].wait()
+        time.sleep(1.0)
+        procs["evaluator"] = start(
+            "evaluator_again",
+            ["evaluator", "--ros-args", "-p", "max_time:=60.0", "-p", f"result_path:={result}"],
+            tmp_path,
+            env,
+        )
+        assert procs["evaluator"].wait(timeout=120) == 0
+        assert procs["world"].wait(timeout=30) == 0
+    finally:
+        stop(list(procs.values()))
+    scenario, params = load_trial(None, robots=40, leaders=3, max_time=60.0)
+    reference = Trial(scenario, params).run()
+    outcome = json.loads(result.read_text())
+    assert outcome["steps"] == reference.steps
+    assert outcome["steiner_length"] == pytest.approx(reference.steiner_length, abs=1e-9)
+
+
+def test_robots_exit_cleanly_when_the_world_dies(tmp_path, ros_domain_id):
+    procs, _ = small_run(tmp_path, ros_env(ros_domain_id), max_time=300.0)
+    try:
+        wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
+        time.sleep(2.0)
+        procs["world"].send_signal(signal.SIGKILL)
+        for name in ("robots_0", "robots_1"):
+            assert procs[name].wait(timeout=30) == 0, name
+            assert "world silent for 3.0 s; exiting" in (tmp_path / f"{name}.log").read_text()
+    finally:
+        stop(list(procs.values()))
+
+
+def test_launcher_names_the_dead_world_and_fails(tmp_path, ros_domain_id):
+    launcher = subprocess.Popen(
+        [
+            "swarm-launch",
+            "--robots",
+            "40",
+            "--leaders",
+            "3",
+            "--max-time",
+            "300",
+            "--log-dir",
+            str(tmp_path),
+            "--domain-id",
+            str(ros_domain_id),
+            "--set",
+            "silence_timeout=3.0",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        stdin=subprocess.DEVNULL,
+    )
+    try:
+        wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
+        world = next(
+            p
+            for p in psutil.Process(launcher.pid).children()
+            if p.cmdline()[1:2] and p.cmdline()[1].endswith("/world")
+        )
+        world.kill()
+        out, err = launcher.communicate(timeout=60)
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+    assert launcher.returncode == 1
+    assert "world exited with code -9" in err
+
+
+def test_noise_and_loss_keep_a_400_robot_swarm_working():
+    scenario, params = load_trial(
+        None,
+        robots=400,
+        leaders=5,
+        max_time=600.0,
+        bearing_noise=0.05,
+        distance_noise=0.05,
+        heading_noise=0.05,
+        message_loss=0.1,
+    )
+    trial = Trial(scenario, params)
+    for _ in range(400):
+        sensing = trial.world.sense()
+        assert np.isfinite(sensing.rel_pos).all()
+        assert trial.step() is None
+    view = assemble_views(trial.world.sense(), trial.broadcasts, trial.tick)
+    assert np.isfinite(view.heard.density).all() and np.isfinite(view.own.leader_velocity).all()
+    assert trial.broadcasts.leader_hops.max(initial=0) < 1000
+
+
+def test_bad_commands_are_clamped_and_logged_once_per_robot(caplog):
+    scenario, params = load_trial(None, robots=30, leaders=2, warmup_ticks=0)
+    trial = Trial(scenario, params)
+    commands = np.zeros((30, 2))
+    commands[3] = np.nan
+    commands[4] = [np.inf, 0.0]
+    commands[5] = [50.0, 0.0]
+    with caplog.at_level("WARNING"):
+        for _ in range(5):
+            trial.world.sense()
+            trial.world.step(commands)
+    assert np.isfinite(trial.world.positions).all()
+    assert np.linalg.norm(trial.world.velocities, axis=1).max() <= 1.05 * scenario.max_speed
+    warned = [r.getMessage() for r in caplog.records]
+    assert sum("robot 3:" in m for m in warned) == 1 and sum("robot 4:" in m for m in warned) == 1
+
+
+@pytest.mark.parametrize(
+    "config, needle",
+    [
+        ("strategy: fast\n", "strategy"),
+        ("radio_range: -1.2\n", "radio_range"),
+        ("robots: 3\nleaders: 5\n", "leaders"),
+        ("failure_rate: 1.5\n", "failure_rate"),
+        ("colour: blue\n", "colour"),
+        ("controller:\n  weight_tension: fast\n", "controller"),
+        ("controller:\n  colour: 1.0\n", "colour"),
+        ("robots: [unclosed\n", "cannot read"),
+    ],
+)
+def test_bad_configuration_exits_2_naming_the_key(tmp_path, config, needle):
+    path = tmp_path / "trial.yaml"
+    path.write_text(config)
+    done = subprocess.run(
+        [sys.executable, "-m", "swarm_eval.sim", "--config", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2, done.stderr
+    assert needle in done.stderr
