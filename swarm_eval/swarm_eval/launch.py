@@ -161,52 +161,30 @@ def default_params(strategy: str) -> str:
 def plan(
     args: argparse.Namespace, shared: dict, params_path: Path, log_dir: Path, result: Path
 ) -> list[Process]:
-    """The processes of the run, in start order."""
+    """The processes of the run, in start order (the recorder right after the world)."""
     robots, leaders = int(shared.get("robots", 400)), int(shared.get("leaders", 5))
     ros = ["--ros-args", "--params-file", str(params_path)]
-    sim_time = ["-p", "use_sim_time:=true"]
-    mode = ["-p", f"mode:={'realtime' if args.realtime else 'lockstep'}"]
-    procs = [Process("world", [args.world, *ros, *mode], log_dir / "world.log")]
+    sim = [*ros, "-p", "use_sim_time:=true"]
+    mode = "realtime" if args.realtime else "lockstep"
+    procs = [Process("world", [args.world, *ros, "-p", f"mode:={mode}"], log_dir / "world.log")]
+    if args.bag:
+        argv = ["recorder", *sim, "-p", f"bag:={args.bag}"]
+        procs.append(Process("recorder", argv, log_dir / "recorder.log"))
     bounds = [round(k * robots / args.processes) for k in range(args.processes + 1)]
     for k in range(args.processes):
         first, count = bounds[k], bounds[k + 1] - bounds[k]
         if count:
-            procs.append(
-                Process(
-                    f"robots_{k}",
-                    [
-                        "robots",
-                        *ros,
-                        *sim_time,
-                        "-p",
-                        f"first_id:={first}",
-                        "-p",
-                        f"count:={count}",
-                        "-p",
-                        f"leaders:={leaders}",
-                        "-p",
-                        f"mode:={args.mode}",
-                        "-p",
-                        f"process_name:=robots_{k}",
-                    ],
-                    log_dir / f"robots_{k}.log",
-                )
-            )
-    procs.append(
-        Process(
-            "evaluator",
-            ["evaluator", *ros, *sim_time, "-p", f"result_path:={result}"],
-            log_dir / "evaluator.log",
-        )
-    )
-    if args.bag:
-        procs.append(
-            Process(
-                "recorder",
-                ["recorder", *ros, *sim_time, "-p", f"bag:={args.bag}"],
-                log_dir / "recorder.log",
-            )
-        )
+            own = {
+                "first_id": first,
+                "count": count,
+                "leaders": leaders,
+                "mode": args.mode,
+                "process_name": f"robots_{k}",
+            }
+            argv = ["robots", *sim, *(f for key, v in own.items() for f in ("-p", f"{key}:={v}"))]
+            procs.append(Process(f"robots_{k}", argv, log_dir / f"robots_{k}.log"))
+    argv = ["evaluator", *sim, "-p", f"result_path:={result}"]
+    procs.append(Process("evaluator", argv, log_dir / "evaluator.log"))
     return procs
 
 
@@ -256,6 +234,16 @@ class Progress:
 
         self.node.destroy_node()
         rclpy.try_shutdown()
+
+
+def wait_for_log(proc: Process, needle: str, timeout: float) -> None:
+    """Block until the process logged `needle` (or died, or `timeout` s passed)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        if needle in proc.log.read_text():
+            return
+        time.sleep(0.1)
+    print(f"swarm-launch: {proc.name} not ready after {timeout} s; see {proc.log}", file=sys.stderr)
 
 
 def stop_all(procs: list[Process], grace: float = 10.0) -> None:
@@ -333,6 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     progress = Progress(int(shared.get("robots", 400)))
     for proc in procs:
         proc.start(env)
+        if proc.name == "recorder":
+            wait_for_log(proc, "recording /swarm/ground_truth", 30.0)
     code = 1
     try:
         code = supervise(procs, progress)
