@@ -90,7 +90,7 @@ class ControllerParams:
     density_target: float = 3.0
     close_range: float = 0.15
     close_weight: float = 2.0
-    weight_density: float = 0.1
+    weight_density: float = 1.0
     use_leader: bool = True
     use_thickness: bool = True
     use_density: bool = True
