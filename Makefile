@@ -60,9 +60,15 @@ test: setup
 	$(ENV) && python -m pytest -q --timeout=$(TEST_TIMEOUT) tests $(PYTEST_ARGS)
 
 # The lead finalises the demo command.
+# 400 robots, 5 leaders, strategy All over ROS 2 (world + 2 robot processes + evaluator +
+# recorder), then snapshots and an animation of the recorded bag, all under demo/.
+DEMO_DIR ?= demo
 demo: setup
-	$(ENV) && if command -v swarm-sim >/dev/null; then swarm-sim $(DEMO_ARGS); \
-		else echo "make demo: no swarm-sim executable yet"; fi
+	rm -rf $(DEMO_DIR)/bag && mkdir -p $(DEMO_DIR)
+	$(ENV) && swarm-launch --robots 400 --leaders 5 --strategy all --processes 2 \
+		--bag $(DEMO_DIR)/bag --log-dir $(DEMO_DIR)/logs $(DEMO_ARGS) | tee $(DEMO_DIR)/result.json
+	$(ENV) && swarm-render $(DEMO_DIR)/bag --times 10,40,70 --gif --every 30 --out $(DEMO_DIR)/render
+	@echo "make demo: result $(DEMO_DIR)/result.json, pictures in $(DEMO_DIR)/render/"
 
 lint: $(REQ_STAMP)
 	$(VENV)/bin/ruff check .

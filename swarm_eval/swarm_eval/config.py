@@ -13,6 +13,7 @@ mapping of ControllerParams overrides (weights and thresholds), e.g.
 
 from __future__ import annotations
 
+import argparse
 from pathlib import Path
 
 import yaml
@@ -54,3 +55,19 @@ def load_trial(
     data.update({k: v for k, v in scenario_overrides.items() if v is not None})
     scenario = Scenario.from_dict(data)
     return scenario, controller_params(scenario, overrides)
+
+
+def add_trial_arguments(ap: argparse.ArgumentParser) -> None:
+    """The command-line overrides of a trial's main Scenario keys."""
+    ap.add_argument("--strategy", choices=("base", "leader", "all"))
+    ap.add_argument("--robots", type=int)
+    ap.add_argument("--leaders", type=int)
+    ap.add_argument("--failure-rate", type=float, help="probability per robot per simulated s")
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--max-time", type=float, help="simulated s")
+
+
+def trial_overrides(args: argparse.Namespace) -> dict[str, object]:
+    """The Scenario keys given on the command line (see add_trial_arguments)."""
+    keys = ("strategy", "robots", "leaders", "failure_rate", "seed", "max_time")
+    return {k: getattr(args, k) for k in keys if getattr(args, k) is not None}

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import yaml
 
+from swarm_eval.config import add_trial_arguments, trial_overrides
 from swarm_robot.params import ControllerParams, ParameterError
 from swarm_world.scenario import ConfigError, Scenario
 
@@ -65,12 +66,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--params-file", help="ROS 2 params YAML (default: swarm_eval/config/<strategy>.yaml)"
     )
-    ap.add_argument("--strategy", choices=("base", "leader", "all"))
-    ap.add_argument("--robots", type=int)
-    ap.add_argument("--leaders", type=int)
-    ap.add_argument("--failure-rate", type=float, help="probability per robot per simulated s")
-    ap.add_argument("--seed", type=int)
-    ap.add_argument("--max-time", type=float, help="simulated s")
+    add_trial_arguments(ap)
     ap.add_argument("--processes", type=int, default=2, help="robot processes (default 2)")
     ap.add_argument("--mode", choices=("batch", "per_robot"), default="batch")
     ap.add_argument("--realtime", action="store_true", help="tick at 60 Hz wall clock")
@@ -97,15 +93,7 @@ def shared_parameters(args: argparse.Namespace) -> dict:
     except (OSError, yaml.YAMLError) as error:
         raise ConfigError(f"params file {path}: {error}") from error
     shared = dict((data.get("/**") or {}).get("ros__parameters") or {})
-    cli = {
-        "strategy": args.strategy,
-        "robots": args.robots,
-        "leaders": args.leaders,
-        "failure_rate": args.failure_rate,
-        "seed": args.seed,
-        "max_time": args.max_time,
-    }
-    shared.update({k: v for k, v in cli.items() if v is not None})
+    shared.update(trial_overrides(args))
     for item in args.set:
         key, sep, value = item.partition("=")
         if not sep:

@@ -7,7 +7,7 @@ import json
 import sys
 from dataclasses import asdict
 
-from swarm_eval.config import load_trial
+from swarm_eval.config import add_trial_arguments, load_trial, trial_overrides
 from swarm_eval.engine import Trial
 from swarm_world.scenario import ConfigError
 
@@ -15,12 +15,7 @@ from swarm_world.scenario import ConfigError
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="swarm-sim", description=__doc__)
     ap.add_argument("--config", help="trial YAML (Scenario keys, optional controller: mapping)")
-    ap.add_argument("--strategy", choices=("base", "leader", "all"))
-    ap.add_argument("--robots", type=int)
-    ap.add_argument("--leaders", type=int)
-    ap.add_argument("--failure-rate", type=float, help="probability per robot per simulated s")
-    ap.add_argument("--seed", type=int)
-    ap.add_argument("--max-time", type=float, help="simulated s")
+    add_trial_arguments(ap)
     ap.add_argument("--trials", type=int, default=1, help="run seeds seed .. seed + trials - 1")
     return ap
 
@@ -28,15 +23,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
-        scenario, params = load_trial(
-            args.config,
-            strategy=args.strategy,
-            robots=args.robots,
-            leaders=args.leaders,
-            failure_rate=args.failure_rate,
-            seed=args.seed,
-            max_time=args.max_time,
-        )
+        scenario, params = load_trial(args.config, **trial_overrides(args))
     except ConfigError as error:
         print(f"swarm-sim: {error}", file=sys.stderr)
         return 2
