@@ -19,17 +19,23 @@ from swarm_world.medium import assemble_views
 
 pytestmark = pytest.mark.timeout(300)
 
-FAST_TIMEOUTS = ["-p", "step_timeout:=0.5", "-p", "robot_timeout:=2.0"]
+FAST_TIMEOUTS = ("-p", "step_timeout:=0.5", "-p", "robot_timeout:=2.0")
 
 
-def small_run(tmp_path, env, mode: str = "lockstep", max_time: float = 60.0):
+def small_run(
+    tmp_path,
+    env,
+    mode: str = "lockstep",
+    max_time: float = 60.0,
+    timeouts: tuple[str, ...] = FAST_TIMEOUTS,
+):
     """World, two robot processes of 20 robots each and the evaluator; their Popen objects."""
     common = ["-p", "robots:=40", "-p", "leaders:=3", "-p", f"max_time:={max_time}"]
     result = tmp_path / "result.json"
     procs = {
         "world": start(
             "world",
-            ["world", "--ros-args", *common, *FAST_TIMEOUTS, "-p", f"mode:={mode}"],
+            ["world", "--ros-args", *common, *timeouts, "-p", f"mode:={mode}"],
             tmp_path,
             env,
         ),
@@ -83,7 +89,7 @@ def test_killed_robot_process_fails_its_robots_and_the_run_ends(tmp_path, ros_do
 
 def test_restarted_evaluator_resumes_from_ground_truth(tmp_path, ros_domain_id):
     env = ros_env(ros_domain_id)
-    procs, result = small_run(tmp_path, env)
+    procs, result = small_run(tmp_path, env, timeouts=())
     try:
         wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
         time.sleep(2.0)

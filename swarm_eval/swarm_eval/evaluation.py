@@ -18,7 +18,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from swarm_eval.steiner import steiner_length
-from swarm_world.radio import components, links
+from swarm_world.radio import components, connected, links
 
 APPROXIMATION_RATIO = 1 / 3.11
 """0.3215: the 3.11-approximation of Efrat et al. for relay placement, as a ratio."""
@@ -66,17 +66,18 @@ class Evaluator:
 
         `link_pairs` (receiver, sender), indices into ids, may be passed when the caller already
         has the noiseless links of these positions; otherwise they are computed here.
-        Returns the outcome at the first disconnection, None while connected.
+        Returns the outcome at the first disconnection, None while connected. The leaders can
+        only be apart once the graph is disconnected, so components are labelled only then.
         """
         if self.outcome is not None:
             return self.outcome
         receiver, sender = link_pairs or links(positions, self.radio_range, self.robot_radius)
+        if connected(len(ids), receiver, sender):
+            return None
         count, labels = components(len(ids), receiver, sender)
         leader_rows = np.searchsorted(ids, leader_ids)
         if self.leaders_split_tick == 0 and np.unique(labels[leader_rows]).size > 1:
             self.leaders_split_tick = tick
-        if count <= 1:
-            return None
         self.outcome = self.measure(True, tick, time, len(ids), count, positions[leader_rows])
         return self.outcome
 

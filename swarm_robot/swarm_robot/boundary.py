@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood, at
+from swarm_robot.local_view import LocalView, at
+from swarm_robot.neighbourhood import Neighbourhood, wrap_turn
 from swarm_robot.params import ControllerParams
 
 
@@ -50,8 +50,9 @@ def sectors(
     """(E,) angle of the sector from each link to the next counter-clockwise, and if it is open."""
     following = nb.next_by_bearing
     alone = following == np.arange(view.links)
-    gap = np.where(alone, 2 * np.pi, np.mod(nb.bearing[following] - nb.bearing, 2 * np.pi))
-    apart = np.linalg.norm(view.rel_pos[following] - view.rel_pos, axis=1) >= p.radio_range
+    gap = np.where(alone, 2 * np.pi, wrap_turn(nb.bearing[following] - nb.bearing))
+    dx, dy = nb.x[following] - nb.x, nb.y[following] - nb.y
+    apart = np.sqrt(dx * dx + dy * dy) >= p.radio_range
     return gap, alone | (gap > p.open_angle) | apart
 
 
@@ -63,7 +64,7 @@ def detect(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> BoundaryS
     lonely = nb.count == 0
     boundary = (widest >= 0) | lonely
     links = np.arange(view.links)
-    best = is_open & (open_gap == widest[view.edge_robot])
+    best = is_open & (open_gap == nb.spread(widest))
     left = nb.min(np.where(best, links, view.links), view.links)
     left = np.where(left < view.links, left, -1)
     right = at(nb.next_by_bearing, left, -1)
@@ -88,11 +89,8 @@ def running_angle(
 ) -> np.ndarray:
     """(B,) rad, the boundary's average open-sector angle propagated along the boundary."""
     own = view.own.boundary_angle
-
-    def heard(link: np.ndarray) -> np.ndarray:
-        usable = at(view.heard.boundary, link, False)
-        return np.where(usable, at(view.heard.boundary_angle, link), own)
-
-    mixed = (own + heard(left) + heard(right)) / 3.0
+    usable, angle = view.heard.at(("boundary", "boundary_angle"), np.stack((left, right)), (0, 0))
+    heard = np.where(usable, angle, own)
+    mixed = (own + heard[0] + heard[1]) / 3.0
     updated = p.angle_smoothing * gap + (1.0 - p.angle_smoothing) * mixed
     return np.where(boundary, updated, np.pi)

@@ -19,7 +19,7 @@ from swarm_robot import boundary, density, leader, thickness
 from swarm_robot.flocking import flocking_force
 from swarm_robot.gabriel import gabriel_links
 from swarm_robot.local_view import Broadcast, LocalView
-from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.neighbourhood import Neighbourhood, length
 from swarm_robot.params import ControllerParams
 from swarm_robot.tension import tension_force
 
@@ -51,8 +51,7 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
 
     if p.use_leader:
         lead = leader.propagate(view, nb, p)
-        out.leader_hops, out.leader_velocity = lead.hops, lead.velocity
-        out.leader_direction, out.help = lead.direction, lead.help
+        out.leader_hops, out.leader_velocity, out.leader_direction, out.help = lead.public()
         if not warm:
             pull = p.weight_leader * leader.leader_force(
                 lead, p
@@ -73,7 +72,7 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
         force += np.where(inner, p.weight_density * density.density_force(view, nb, p), 0.0)
 
     command = p.inertia * view.velocity + (1.0 - p.inertia) * force
-    speed = np.linalg.norm(command, axis=1, keepdims=True)
+    speed = length(command)[:, None]
     command = np.where(
         speed > p.max_speed, command * p.max_speed / np.maximum(speed, 1e-12), command
     )

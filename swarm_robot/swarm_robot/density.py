@@ -48,4 +48,5 @@ def density_force(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> np
     diff = view.heard.density - p.density_target
     length = np.where(diff <= 0, nb.distance, p.radio_range - nb.distance)
     magnitude = -diff * np.abs(diff) * length
-    return nb.sum(magnitude[:, None] * nb.direction)
+    toward_x, toward_y = nb.direction_xy
+    return np.column_stack((nb.sum(magnitude * toward_x), nb.sum(magnitude * toward_y)))

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood, rotate
+from swarm_robot.neighbourhood import Neighbourhood, turned
 from swarm_robot.params import ControllerParams
 
 
@@ -43,29 +43,40 @@ def action(z: np.ndarray, a: float, b: float) -> np.ndarray:
     return 0.5 * ((a + b) * shifted / np.sqrt(1.0 + shifted * shifted) + (a - b))
 
 
-def lattice_force(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> np.ndarray:
-    """(B, 2) sum_j phi_a(||q_ij||_s) n_ij: attraction beyond d, repulsion below it."""
+def lattice_force(
+    nb: Neighbourhood, p: ControllerParams, z: np.ndarray, adjacency: np.ndarray
+) -> np.ndarray:
+    """(B, 2) sum_j phi_a(||q_ij||_s) n_ij: attraction beyond d, repulsion below it.
+
+    z: (E,) ||q_ij||_s, adjacency: (E,) rho_h(z / r_a), as `flocking_force` computes them."""
     unit = p.flock_unit
-    r_a = sigma_norm(np.asarray(p.radio_range / unit), p.flock_eps)
     d_a = sigma_norm(np.asarray(p.flock_distance / unit), p.flock_eps)
-    z = sigma_norm(nb.distance / unit, p.flock_eps)
-    magnitude = bump(z / r_a, p.flock_h) * action(z - d_a, p.flock_a, p.flock_b)
-    gradient = (view.rel_pos / unit) / np.sqrt(1.0 + p.flock_eps * (nb.distance / unit) ** 2)[
-        :, None
-    ]
-    return nb.sum(magnitude[:, None] * gradient)
+    magnitude = adjacency * action(z - d_a, p.flock_a, p.flock_b)
+    scale = np.sqrt(1.0 + p.flock_eps * (nb.distance / unit) ** 2)
+    return np.column_stack(
+        (nb.sum(magnitude * (nb.x / unit / scale)), nb.sum(magnitude * (nb.y / unit / scale)))
+    )
 
 
-def consensus_force(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> np.ndarray:
+def consensus_force(view: LocalView, nb: Neighbourhood, adjacency: np.ndarray) -> np.ndarray:
     """(B, 2) mean_j a_ij (p_j - p_i), velocities in the receiver's frame (m/s)."""
-    r_a = sigma_norm(np.asarray(p.radio_range / p.flock_unit), p.flock_eps)
-    adjacency = bump(sigma_norm(nb.distance / p.flock_unit, p.flock_eps) / r_a, p.flock_h)
-    theirs = rotate(view.heard.velocity, view.rel_heading)
-    return nb.mean(adjacency[:, None] * (theirs - view.velocity[view.edge_robot]))
+    heard = view.heard.velocity
+    theirs_x, theirs_y = turned(heard[:, 0], heard[:, 1], nb.turn_cos, nb.turn_sin)
+    mine = nb.spread(view.velocity)
+    count = np.maximum(nb.count, 1)
+    return np.column_stack(
+        (
+            nb.sum(adjacency * (theirs_x - mine[:, 0])) / count,
+            nb.sum(adjacency * (theirs_y - mine[:, 1])) / count,
+        )
+    )
 
 
 def flocking_force(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> np.ndarray:
     """(B, 2) the weighted Olfati-Saber control u_i."""
-    return p.weight_flocking * lattice_force(view, nb, p) + p.weight_consensus * consensus_force(
-        view, nb, p
+    r_a = sigma_norm(np.asarray(p.radio_range / p.flock_unit), p.flock_eps)
+    z = sigma_norm(nb.distance / p.flock_unit, p.flock_eps)
+    adjacency = bump(z / r_a, p.flock_h)
+    return p.weight_flocking * lattice_force(nb, p, z, adjacency) + (
+        p.weight_consensus * consensus_force(view, nb, adjacency)
     )

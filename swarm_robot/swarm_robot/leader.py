@@ -19,58 +19,71 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
-from swarm_robot.neighbourhood import Neighbourhood, at, rotate, unit
+from swarm_robot.local_view import HOPS_UNKNOWN, LocalView, at_each
+from swarm_robot.neighbourhood import Neighbourhood, turned
 from swarm_robot.params import ControllerParams
 
 
 @dataclass
 class LeaderState:
-    """hops: (B, L) int32; velocity, direction: (B, L, 2) own frame; help: (B, L)."""
+    """Leader-major, one row per leader l: hops (L, B) int32; velocity, direction (2, L, B),
+    their x and y in the own frame; help (L, B). `public` gives the Broadcast layout."""
 
     hops: np.ndarray
     velocity: np.ndarray
     direction: np.ndarray
     help: np.ndarray
 
+    def public(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(leader_hops (B, L), leader_velocity (B, L, 2), leader_direction (B, L, 2),
+        help (B, L)), as broadcast."""
+        return (
+            np.ascontiguousarray(self.hops.T),
+            np.ascontiguousarray(self.velocity.transpose(2, 1, 0)),
+            np.ascontiguousarray(self.direction.transpose(2, 1, 0)),
+            np.ascontiguousarray(self.help.T),
+        )
+
 
 def hop_tree(
     view: LocalView, nb: Neighbourhood, p: ControllerParams
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(B, L) hop counts and (B, L) predecessor link (-1 for leaders and unreached robots)."""
-    heard = view.heard.leader_hops.astype(np.int64)
-    known = heard < min(p.max_hops, HOPS_UNKNOWN)
-    pred = nb.argmin(nb.tie_key(np.where(known, heard, 0)), known)
-    best = at(heard, pred, 0, np.arange(heard.shape[1]))
-    hops = np.where(pred >= 0, best + 1, HOPS_UNKNOWN)
+    """(L, B) hop counts and (L, B) predecessor link (-1 for leaders and unreached robots)."""
+    heard = np.ascontiguousarray(view.heard.leader_hops.T)  # (L, E): one row per leader
+    limit = min(p.max_hops, HOPS_UNKNOWN)
+    pred, best = nb.lowest(heard, heard < limit, limit)
+    hops = np.where(pred >= 0, best.astype(np.int64) + 1, HOPS_UNKNOWN)
     hops = np.where(hops > p.max_hops, HOPS_UNKNOWN, hops)
     robot = np.nonzero(view.leader >= 0)[0]
-    hops[robot, view.leader[robot]] = 0
-    pred[robot, view.leader[robot]] = -1
+    hops[view.leader[robot], robot] = 0
+    pred[view.leader[robot], robot] = -1
     return hops.astype(np.int32), pred
 
 
 def propagate(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> LeaderState:
     """The three public variables per leader, and the help signal."""
     hops, pred = hop_tree(view, nb, p)
-    column = np.arange(hops.shape[1])[None, :]
-    heard = view.heard
-    turn = at(view.rel_heading, pred)
-    velocity = rotate(at(heard.leader_velocity, pred, 0, column), turn)
-    toward = at(nb.direction, pred)
-    pred_is_leader = (at(heard.leader_hops, pred, -1, column) == 0)[..., None]
-    merged = unit(
-        (1 - p.direction_merge) * toward
-        + p.direction_merge * rotate(at(heard.leader_direction, pred, 0, column), turn)
+    c, s, *toward = at_each((nb.turn_cos, nb.turn_sin, *nb.direction_xy), pred, (1, 0, 0, 0))
+    toward = np.stack(toward)
+    theirs, said, their_hops, their_help = view.heard.at(
+        ("leader_velocity", "leader_direction", "leader_hops", "help"),
+        pred,
+        (0, 0, -1, 0),
+        np.arange(hops.shape[0])[:, None],
     )
-    direction = np.where(pred_is_leader, toward, merged)
-    help_signal = p.help_decay * at(heard.help, pred, 0, column)
+    velocity = np.stack(turned(theirs[..., 0], theirs[..., 1], c, s))
+    m = p.direction_merge
+    merged = (1 - m) * toward + m * np.stack(turned(said[..., 0], said[..., 1], c, s))
+    norm = np.sqrt(merged[0] * merged[0] + merged[1] * merged[1])
+    merged = np.divide(merged, norm, out=np.zeros_like(merged), where=norm > 0)
+    direction = np.where(their_hops == 0, toward, merged)
+    help_signal = p.help_decay * their_help
 
     robot = np.nonzero(view.leader >= 0)[0]
     own = view.leader[robot]
-    velocity[robot, own] = view.velocity[robot]
-    direction[robot, own] = 0.0
-    help_signal[robot, own] = np.maximum(p.help_neighbours - nb.count[robot], 0)
+    velocity[:, own, robot] = view.velocity[robot].T
+    direction[:, own, robot] = 0.0
+    help_signal[own, robot] = np.maximum(p.help_neighbours - nb.count[robot], 0)
     return LeaderState(hops, velocity, direction, help_signal)
 
 
@@ -83,13 +96,15 @@ def combination_weights(hops: np.ndarray, p: ControllerParams) -> np.ndarray:
 
 
 def leader_force(state: LeaderState, p: ControllerParams) -> np.ndarray:
-    """(B, 2) m/s, sum_l c_l(r) weight_l(r)."""
-    pursuit = np.clip(state.hops / p.pursuit_hops, 0.0, 1.0)[..., None]
-    speed = np.linalg.norm(state.velocity, axis=-1, keepdims=True)
-    c = (1 - pursuit) * state.velocity + pursuit * speed * state.direction
-    return (combination_weights(state.hops, p)[..., None] * c).sum(axis=1)
+    """(B, 2) m/s, sum_l c_l(r) weight_l(r) (summed leader by leader)."""
+    pursuit = np.clip(state.hops / p.pursuit_hops, 0.0, 1.0)
+    vx, vy = state.velocity
+    gain = pursuit * np.sqrt(vx * vx + vy * vy)
+    c = (1 - pursuit) * state.velocity + gain * state.direction
+    weight = combination_weights(np.ascontiguousarray(state.hops.T), p)
+    return (np.ascontiguousarray(weight.T) * c).sum(axis=1).T
 
 
 def help_force(state: LeaderState) -> np.ndarray:
     """(B, 2) sum_l help_l u_l: toward leaders that have too few neighbours."""
-    return (state.help[..., None] * state.direction).sum(axis=1)
+    return (state.help * state.direction).sum(axis=1).T

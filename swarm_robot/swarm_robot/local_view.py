@@ -10,16 +10,54 @@ Everything is batched. A view holds B robots and E directed links; link e is hea
 `edge_robot[e]`, and links are sorted by receiving robot. One robot is a batch of size 1.
 Vectors inside a broadcast are in the *sender's* body frame; rules rotate them by
 `rel_heading` into their own frame.
+
+What a link hears is usually one row of a table of broadcasts (each neighbour's broadcast once,
+heard on all its links): `Heard` is such a per-link Broadcast that gathers a field from the
+table only when a rule reads it, and `Broadcast.at` reads a field at a few links only.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
 HOPS_UNKNOWN = int(np.iinfo(np.int32).max)
 """Hop count of a robot that has not heard of the leader or boundary (also on the wire)."""
+
+
+def at(
+    values: np.ndarray, link: np.ndarray, fill: float | int = 0, column: np.ndarray | None = None
+) -> np.ndarray:
+    """values[link] (or values[link, column]) for link indices, `fill` where link = -1, also
+    when there are no links at all (E = 0)."""
+    return at_each((values,), link, (fill,), column)[0]
+
+
+def at_each(
+    arrays: Sequence[np.ndarray],
+    link: np.ndarray,
+    fills: Sequence[float | int],
+    column: np.ndarray | None = None,
+) -> list[np.ndarray]:
+    """[at(values, link, fill, column) for each array and fill], the indices worked out once
+    (with `column`, all arrays have the same second dimension)."""
+    if column is not None:
+        width = arrays[0].shape[1]
+        arrays = [a.reshape(a.shape[0] * width, *a.shape[2:]) for a in arrays]
+        link = np.where(link >= 0, link * width + column, -1)
+    if arrays[0].shape[0] == 0:
+        return [
+            np.full((*link.shape, *a.shape[1:]), f, dtype=a.dtype)
+            for a, f in zip(arrays, fills, strict=True)
+        ]
+    safe, missing = np.maximum(link, 0), link < 0
+    picked = [a.take(safe, axis=0) for a in arrays]
+    for values, fill in zip(picked, fills, strict=True):
+        values[missing] = fill
+    return picked
 
 
 @dataclass
@@ -86,23 +124,40 @@ class Broadcast:
 
     def take(self, rows: np.ndarray) -> Broadcast:
         """The broadcasts of the given rows (an index array or a boolean mask)."""
-        return Broadcast(**{f.name: getattr(self, f.name)[rows] for f in fields(self)})
+        rows = np.asarray(rows)
+        if rows.dtype == bool:
+            rows = np.flatnonzero(rows)
+        return Broadcast(**{f.name: getattr(self, f.name).take(rows, axis=0) for f in fields(self)})
 
     def put(self, rows: np.ndarray, other: Broadcast) -> None:
         """Overwrite the given rows with `other`'s rows, in order."""
         for f in fields(self):
             getattr(self, f.name)[rows] = getattr(other, f.name)
 
+    def at(
+        self,
+        names: Sequence[str],
+        link: np.ndarray,
+        fills: Sequence[float | int],
+        column: np.ndarray | None = None,
+    ) -> list[np.ndarray]:
+        """Fields `names` at rows `link` (and `column`), `fills` where link = -1 (`at_each`)."""
+        return at_each([getattr(self, name) for name in names], link, fills, column)
+
     def valid_rows(self) -> np.ndarray:
-        """(n,) bool: rows whose numbers are finite and in range; others must be ignored."""
+        """(n,) bool: rows whose numbers are finite and in range; others must be ignored.
+
+        A float row is valid iff its sum is finite, an integer row iff no entry is negative.
+        """
         ok = np.ones(len(self), bool)
         for f in fields(self):
             value = getattr(self, f.name)
-            rows = value.reshape(len(self), int(np.prod(value.shape[1:])))
-            if rows.dtype.kind == "f":
-                ok &= np.isfinite(rows.sum(axis=1))
-            elif rows.dtype.kind == "i":
-                ok &= rows.min(axis=1, initial=0) >= 0
+            if value.ndim > 1 and value.dtype.kind == "f":
+                value = value.reshape(len(self), math.prod(value.shape[1:])).sum(axis=1)
+            if value.dtype.kind == "f":
+                ok &= np.isfinite(value)
+            elif value.dtype.kind == "i":
+                ok &= (value >= 0) if value.ndim == 1 else (value >= 0).all(axis=1)
         return ok
 
     @staticmethod
@@ -115,7 +170,56 @@ class Broadcast:
         )
 
     def copy(self) -> Broadcast:
-        return replace(self, **{f.name: getattr(self, f.name).copy() for f in fields(self)})
+        return Broadcast(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+
+class Heard(Broadcast):
+    """The broadcasts heard on E links: row `rows[e]` of the broadcasts `table` on link e.
+
+    A Broadcast of E rows whose fields are gathered from the table when first read, so the
+    fields no rule reads, and those read only at a few links (`at`), are never copied per link.
+    The table must not change while the view is in use.
+    """
+
+    def __init__(self, table: Broadcast, rows: np.ndarray) -> None:
+        self.table = table
+        self.rows = rows
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        if name not in _FIELDS:
+            raise AttributeError(name)
+        value = getattr(self.table, name).take(self.rows, axis=0)
+        setattr(self, name, value)
+        return value
+
+    @property
+    def leaders(self) -> int:
+        return self.table.leaders
+
+    def __len__(self) -> int:
+        return self.rows.shape[0]
+
+    def take(self, rows: np.ndarray) -> Heard:
+        return Heard(self.table, self.rows[rows])
+
+    def put(self, rows: np.ndarray, other: Broadcast) -> None:
+        raise TypeError("heard broadcasts are read-only")
+
+    def at(
+        self,
+        names: Sequence[str],
+        link: np.ndarray,
+        fills: Sequence[float | int],
+        column: np.ndarray | None = None,
+    ) -> list[np.ndarray]:
+        rows = at(self.rows, link, -1)
+        return at_each([getattr(self.table, name) for name in names], rows, fills, column)
+
+    def valid_rows(self) -> np.ndarray:
+        return self.table.valid_rows()[self.rows]
+
+
+_FIELDS = frozenset(f.name for f in fields(Broadcast))
 
 
 @dataclass
@@ -161,7 +265,7 @@ class LocalView:
             self,
             edge_robot=self.edge_robot[keep],
             neighbour_id=self.neighbour_id[keep],
-            rel_pos=self.rel_pos[keep],
+            rel_pos=np.compress(keep, self.rel_pos, axis=0),
             rel_heading=self.rel_heading[keep],
             heard=self.heard.take(keep),
         )

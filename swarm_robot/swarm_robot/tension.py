@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_robot.boundary import BoundaryState
-from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import at
+from swarm_robot.local_view import LocalView, at
 
 
 def tension_force(view: LocalView, state: BoundaryState) -> np.ndarray:

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
-from swarm_robot.neighbourhood import Neighbourhood, at
+from swarm_robot.local_view import HOPS_UNKNOWN, LocalView, at
+from swarm_robot.neighbourhood import Neighbourhood
 from swarm_robot.params import ControllerParams
 
 
@@ -48,10 +48,10 @@ def thickness(
     eligible = reduced & (t_n + p.thickness_lambda >= h_n)
     t = np.maximum(b_known, nb.max(np.where(eligible, t_n, 0), 0))
 
-    same = reduced & (t_n == t[view.edge_robot])
-    pred = nb.argmin(nb.tie_key(h_n)[:, None], same[:, None])[:, 0]
+    same = reduced & (t_n == nb.spread(t))
+    pred, h_pred = nb.lowest(h_n, same, HOPS_UNKNOWN + 1)
     centre = t == b_known
-    h = np.where(centre, 0, np.where(pred >= 0, at(h_n, pred) + 1, t + p.thickness_lambda + 1))
+    h = np.where(centre, 0, np.where(pred >= 0, h_pred + 1, t + p.thickness_lambda + 1))
     pred = np.where(centre, -1, pred)
 
     ema = p.thickness_ema * view.own.thickness_ema + (1 - p.thickness_ema) * t

@@ -24,7 +24,7 @@ from swarm_msgs.msg import (
 from swarm_msgs.msg import (
     LocalView as LocalViewMsg,
 )
-from swarm_robot.local_view import Broadcast, LocalView
+from swarm_robot.local_view import Broadcast, Heard, LocalView
 
 TYPECODES = {"f": "d", "i": "i", "u": "I"}
 """array.array type code per numpy dtype kind (float64, int32, uint32)."""
@@ -177,7 +177,7 @@ def view_from_msg(msg: LocalViewBatch, own: Broadcast) -> tuple[np.ndarray, Loca
             )
         ),
         rel_heading=unpacked(msg.rel_heading, np.float64, e, "rel_heading"),
-        heard=heard.take(heard_row),
+        heard=Heard(heard, heard_row),
         tick=int(msg.tick),
     )
     return ids, view

@@ -4,13 +4,16 @@ From the world's sensing of one tick and the last broadcast of every robot, buil
 robot's local view: its odometry, and for each neighbour in range and line of sight the
 relative pose and that neighbour's previous broadcast. The headless engine and the ROS 2
 world node both deliver exactly these views; a node splits them into its robots' batches.
+
+The live robots' broadcasts are copied once per tick (`LocalView.own`); every link hears its
+sender's row of that copy, gathered per field only when a rule reads it (`Heard`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from swarm_robot.local_view import Broadcast, LocalView
+from swarm_robot.local_view import Broadcast, Heard, LocalView
 from swarm_world.world import Sensing
 
 
@@ -20,18 +23,18 @@ def assemble_views(sensing: Sensing, broadcasts: Broadcast, tick: int) -> LocalV
     broadcasts: one row per robot id (the whole swarm), the last thing each robot said.
     """
     ids = sensing.ids
-    senders = ids[sensing.sender]
+    own = broadcasts.take(ids)
     return LocalView(
         velocity=sensing.velocity,
         omega=sensing.omega,
         leader=sensing.leader,
         leader_command=sensing.leader_command,
-        own=broadcasts.take(ids),
+        own=own,
         edge_robot=sensing.receiver,
-        neighbour_id=senders,
+        neighbour_id=ids[sensing.sender],
         rel_pos=sensing.rel_pos,
         rel_heading=sensing.rel_heading,
-        heard=broadcasts.take(senders),
+        heard=Heard(own, sensing.sender),
         tick=tick,
     )
 

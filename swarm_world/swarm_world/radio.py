@@ -59,7 +59,7 @@ def links(
     is_link = (dist < radio_range) & (rows < cols)
     link, cand_owner, cand = _candidates(n, rows, offsets, dist, is_link, robot_radius)
     visible = ~_blocked(offsets, link, cand_owner, cand, robot_radius)
-    return _directed_sorted(rows[link[visible]], cols[link[visible]], n)
+    return _directed_sorted(rows[link[visible]], cols[link[visible]])
 
 
 def _candidates(
@@ -149,16 +149,27 @@ def _blocked(
     return np.bincount(owner[hit], minlength=len(link)) > 1
 
 
-def _directed_sorted(first: IntArray, second: IntArray, n: int) -> tuple[IntArray, IntArray]:
-    """Both directions of the undirected links ``(first, second)``, sorted by receiver, sender."""
-    keys = np.concatenate((first * n + second, second * n + first))
+def _directed_sorted(first: IntArray, second: IntArray) -> tuple[IntArray, IntArray]:
+    """Both directions of the undirected links ``(first, second)``, sorted by receiver, sender
+    (as the keys ``receiver * 2^32 + sender``; robot indices are below 2^31)."""
+    keys = np.concatenate((first << 32 | second, second << 32 | first))
     keys.sort()
-    return keys // n, keys % n
+    return keys >> 32, keys & 0xFFFFFFFF
 
 
 def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angles (any shape, rad) wrapped to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - angle, 2.0 * np.pi)
+    """Angles (any shape, rad) wrapped to (-pi, pi]: pi - ((pi - angle) mod 2 pi).
+
+    For pi - angle in [-2 pi, 4 pi) the modulo is a single exact shift by 2 pi (the same
+    numbers as np.mod, which is several times slower); other angles go through np.mod.
+    """
+    turn = np.pi - np.asarray(angle, dtype=np.float64)
+    below, above = turn < 0.0, turn >= 2.0 * np.pi
+    wrapped = turn + np.where(below, 2.0 * np.pi, np.where(above, -2.0 * np.pi, 0.0))
+    far = ~((turn >= -2.0 * np.pi) & (turn < 4.0 * np.pi))
+    if far.any():
+        wrapped = np.where(far, np.mod(turn, 2.0 * np.pi), wrapped)
+    return np.pi - wrapped
 
 
 def relative_poses(
@@ -175,11 +186,11 @@ def relative_poses(
         ``rel_pos`` (E, 2): ``R(-h_r) (p_s - p_r)`` in the receiver's body frame
         (x forward, y left), m; ``rel_heading`` (E,): ``h_s - h_r`` wrapped to (-pi, pi], rad.
     """
-    d = positions[sender] - positions[receiver]
-    h = headings[receiver]
-    c, s = np.cos(h), np.sin(h)
-    rel_pos = np.column_stack((c * d[:, 0] + s * d[:, 1], c * d[:, 1] - s * d[:, 0]))
-    return rel_pos, wrap_angle(headings[sender] - h)
+    x, y = positions[:, 0], positions[:, 1]
+    dx, dy = x[sender] - x[receiver], y[sender] - y[receiver]
+    c, s = np.cos(headings)[receiver], np.sin(headings)[receiver]
+    rel_pos = np.column_stack((c * dx + s * dy, c * dy - s * dx))
+    return rel_pos, wrap_angle(headings[sender] - headings[receiver])
 
 
 def components(n: int, receiver: IntArray, sender: IntArray) -> tuple[int, IntArray]:
@@ -191,3 +202,15 @@ def components(n: int, receiver: IntArray, sender: IntArray) -> tuple[int, IntAr
     graph = csr_matrix((np.ones(len(receiver), dtype=np.int8), (receiver, sender)), shape=(n, n))
     count, labels = csgraph.connected_components(graph, directed=False)
     return int(count), labels.astype(np.int64)
+
+
+def connected(n: int, receiver: IntArray, sender: IntArray) -> bool:
+    """Whether the link graph on ``n`` robots is connected: a breadth-first search from robot
+    0 reaches all. The links must be symmetric and sorted by receiver, as ``links`` returns
+    them (several times faster than ``components``)."""
+    if n == 0:
+        return True
+    start = np.searchsorted(receiver, np.arange(n + 1))
+    graph = csr_matrix((np.ones(len(sender)), sender, start), shape=(n, n))
+    reached = csgraph.breadth_first_order(graph, 0, directed=True, return_predecessors=False)
+    return len(reached) == n

@@ -1,0 +1,159 @@
+"""Benchmark the headless engine (`swarm_eval.engine.Trial`), strategy `all`, 5 leaders.
+
+For each swarm size N (the arena scales with N) the trial first runs `--warmup` ticks of
+settling untimed, then `--ticks` timed ticks of `Trial.step`. Printed per N: steps/s, the cost
+per robot-step (us) and where a tick goes:
+
+    sense       World.sense: radio links, relative poses, odometry
+    evaluation  World.ground_truth + Evaluator.observe: connectivity of the true links
+    view        medium.assemble_views: the local views of all live robots
+    controller  controller.step: every robot's rules, one batched call
+    world       World.step: kinematics, physics, failures
+    other       the rest of Trial.step (storing the broadcasts)
+
+The stages are timed by wrapping the functions Trial.step calls, so Trial.step runs unchanged.
+The machine load (`os.getloadavg`) is printed with the results, and `cpu` is the share of the
+wall time the process had a processor (cpu st/s: steps per second of process time). On a shared
+machine compare ratios measured in one run, or the best of alternating runs, not numbers of
+different sessions.
+
+Run: .venv/bin/python bench/bench_engine.py [--robots 100 400 1600] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import os
+import pstats
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from types import SimpleNamespace
+
+from swarm_eval import engine
+from swarm_eval.config import load_trial
+from swarm_eval.engine import Trial
+from swarm_robot import controller
+
+STAGES = ("sense", "evaluation", "view", "controller", "world")
+ASSEMBLE_VIEWS = engine.assemble_views
+
+
+class Clock:
+    """Accumulated wall time per stage, s."""
+
+    def __init__(self) -> None:
+        self.total: defaultdict[str, float] = defaultdict(float)
+        self.on = False
+
+    def wrap(self, stage: str, function: Callable) -> Callable:
+        """`function`, timed under `stage` while the clock is on."""
+
+        def timed(*args: object, **kwargs: object) -> object:
+            if not self.on:
+                return function(*args, **kwargs)
+            start = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                self.total[stage] += time.perf_counter() - start
+
+        return timed
+
+
+def instrument(trial: Trial, clock: Clock) -> None:
+    """Wrap the stages of `trial.step` (module attributes of the engine, bound methods)."""
+    world = trial.world
+    world.sense = clock.wrap("sense", world.sense)
+    world.step = clock.wrap("world", world.step)
+    world.ground_truth = clock.wrap("evaluation", world.ground_truth)
+    trial.evaluator.observe = clock.wrap("evaluation", trial.evaluator.observe)
+    engine.assemble_views = clock.wrap("view", ASSEMBLE_VIEWS)
+    engine.controller = SimpleNamespace(step=clock.wrap("controller", controller.step))
+
+
+def restore() -> None:
+    """Undo the module-level wrapping of `instrument`."""
+    engine.assemble_views = ASSEMBLE_VIEWS
+    engine.controller = controller
+
+
+def make_trial(robots: int, warmup: int, ticks: int) -> Trial:
+    scenario, params = load_trial(
+        None, strategy="all", robots=robots, leaders=5, max_time=(warmup + ticks + 60) / 60.0
+    )
+    return Trial(scenario, params)
+
+
+def run_ticks(trial: Trial, ticks: int) -> int:
+    """Step `ticks` times or until the trial ends; the number of ticks done."""
+    for done in range(ticks):
+        if trial.step() is not None:
+            return done
+    return ticks
+
+
+def measure(robots: int, warmup: int, ticks: int, profile: bool) -> dict[str, float]:
+    """Steps/s, us per robot-step and the per-stage share of one size."""
+    trial = make_trial(robots, warmup, ticks)
+    clock = Clock()
+    instrument(trial, clock)
+    try:
+        if run_ticks(trial, warmup) < warmup:
+            raise RuntimeError(f"N={robots}: the swarm disconnected during warm-up")
+        alive = len(trial.world.ids)
+        profiler = cProfile.Profile() if profile else None
+        clock.on = True
+        start, cpu_start = time.perf_counter(), time.process_time()
+        if profiler:
+            profiler.enable()
+        done = run_ticks(trial, ticks)
+        if profiler:
+            profiler.disable()
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+    finally:
+        restore()
+    if done < ticks:
+        print(f"N={robots}: disconnected after {done} timed ticks")
+    row = {
+        "robots": robots,
+        "alive": alive,
+        "links": len(trial.world.true_links[0]) / max(alive, 1),
+        "steps_s": done / wall,
+        "us_robot": wall / max(done * alive, 1) * 1e6,
+        "cpu_steps_s": done / cpu,
+        "cpu": cpu / wall,
+    }
+    row.update({stage: clock.total[stage] / wall for stage in STAGES})
+    row["other"] = 1.0 - sum(row[stage] for stage in STAGES)
+    if profiler:
+        print(f"--- cProfile, N={robots}, {done} ticks (tottime)")
+        pstats.Stats(profiler).sort_stats("tottime").print_stats(25)
+    return row
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robots", type=int, nargs="+", default=[100, 400, 1600])
+    parser.add_argument("--warmup", type=int, default=300, help="untimed ticks first")
+    parser.add_argument("--ticks", type=int, default=300, help="timed ticks")
+    parser.add_argument("--profile", action="store_true", help="print the top cProfile entries")
+    args = parser.parse_args()
+    load = os.getloadavg()
+    rows = [measure(n, args.warmup, args.ticks, args.profile) for n in args.robots]
+    print(f"load average before: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    header = f"{'N':>5} {'links/r':>7} {'steps/s':>8} {'us/r-step':>9} {'cpu st/s':>8} {'cpu':>5}"
+    print(header + "".join(f" {s:>10}" for s in (*STAGES, "other")))
+    for row in rows:
+        line = (
+            f"{row['robots']:5d} {row['links']:7.1f} {row['steps_s']:8.1f} {row['us_robot']:9.2f}"
+            f" {row['cpu_steps_s']:8.1f} {row['cpu']:5.0%}"
+        )
+        print(line + "".join(f" {row[s]:10.1%}" for s in (*STAGES, "other")))
+    load = os.getloadavg()
+    print(f"load average after:  {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
