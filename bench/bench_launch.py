@@ -39,6 +39,7 @@ def main() -> int:
     ap.add_argument("--mode", default="batch", choices=("batch", "per_robot"))
     ap.add_argument("--max-time", type=float, default=30.0)
     ap.add_argument("--strategy", default="all")
+    ap.add_argument("--set", action="append", default=[], help="passed to swarm-launch")
     args = ap.parse_args()
     log_dir = tempfile.mkdtemp(prefix="bench-launch-")
     argv = [
@@ -57,6 +58,7 @@ def main() -> int:
         args.strategy,
         "--log-dir",
         log_dir,
+        *(f for item in args.set for f in ("--set", item)),
     ]
     started = time.monotonic()
     launcher = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)

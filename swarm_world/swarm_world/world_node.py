@@ -75,7 +75,7 @@ class WorldNode(Node):
         self.robot_timeout = float(self.declare_parameter("robot_timeout", 5.0).value)
         self.start_timeout = float(self.declare_parameter("start_timeout", 120.0).value)
         self.truth_every = int(self.declare_parameter("truth_every", 1).value)
-        self.markers_every = int(self.declare_parameter("markers_every", 6).value)
+        self.markers_every = int(self.declare_parameter("markers_every", 30).value)
         self.validate()
 
         s = self.scenario
