@@ -13,7 +13,7 @@ to compare with 0.3215, the performance of the 3.11-approximation for relay plac
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -38,9 +38,6 @@ class Outcome:
     steiner_length: float
     ratio_alive: float
     ratio_all: float
-
-    def as_dict(self) -> dict[str, object]:
-        return asdict(self)
 
 
 class Evaluator:

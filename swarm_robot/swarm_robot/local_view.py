@@ -160,15 +160,6 @@ class Broadcast:
                 ok &= (value >= 0) if value.ndim == 1 else (value >= 0).all(axis=1)
         return ok
 
-    @staticmethod
-    def concatenate(parts: list[Broadcast]) -> Broadcast:
-        return Broadcast(
-            **{
-                f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                for f in fields(Broadcast)
-            }
-        )
-
     def copy(self) -> Broadcast:
         return Broadcast(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
 

@@ -6,7 +6,7 @@ authors' simulator (see the package README for the few places where we differ on
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -158,6 +158,3 @@ class ControllerParams:
                 f"known: {', '.join(sorted(known))}"
             )
         return replace(self, **overrides)
-
-    def as_dict(self) -> dict[str, object]:
-        return asdict(self)
