@@ -274,6 +274,23 @@ class WorldNode(Node):
             self.world.remove(np.sort(gone))
             self.publish_failures(np.sort(gone), "process_lost")
 
+    def connected(self) -> bool:
+        """Every view publisher has its subscriber and every robot's command topic its
+        publisher, so that the first tick is not lost to DDS discovery."""
+        views = all(
+            pub.get_subscription_count() > 0
+            for host in self.hosts.values()
+            for pub in host.publishers.values()
+        )
+        commands = all(
+            self.count_publishers(topics.robot_command(robot)) > 0
+            for host in self.hosts.values()
+            if host.per_robot
+            for robot in host.ids.tolist()
+        )
+        batches = any(not host.per_robot for host in self.hosts.values())
+        return views and commands and (not batches or self.count_publishers(topics.COMMANDS) > 0)
+
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Wait for every robot to be hosted, then tick until the run ends."""
         deadline = time.monotonic() + self.start_timeout
@@ -283,6 +300,10 @@ class WorldNode(Node):
                     f"only {len(self.owner)} of {self.scenario.robots} robots "
                     f"joined within {self.start_timeout} s"
                 )
+            executor.spin_once(timeout_sec=0.1)
+        while not self.connected() and rclpy.ok():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"robot topics not matched within {self.start_timeout} s")
             executor.spin_once(timeout_sec=0.1)
         for host in self.hosts.values():
             host.last_heard = time.monotonic()
