@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -99,7 +100,9 @@ def test_sweep_writes_one_row_per_trial_and_resumes(
     kept = [lines[0], *lines[1:8:2], *lines[8:]]
     out.write_text("".join(kept))
     assert sweep.main(sweep_argv(out, config)) == 0
-    assert "5 already in" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "5 already in" in err
+    assert re.search(r"done: 3 trials .* worker CPU [\d:]+ \(\d+ trials per core-hour\)", err)
     after = out.read_text().splitlines(keepends=True)
     assert after[: len(kept)] == kept and len(after) == len(lines)
     assert stable(sweep.read_results(out)) == stable(rows)

@@ -17,6 +17,7 @@ import argparse
 import csv
 import multiprocessing
 import os
+import resource
 import shlex
 import shutil
 import signal
@@ -230,6 +231,12 @@ class DaskPool:
 # --- progress on stderr ------------------------------------------------------------------------
 
 
+def children_cpu_s() -> float:
+    """CPU time (user + system) of this process's finished child processes, s."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
 def log(message: str) -> None:
     print(f"swarm-sweep: {message}", file=sys.stderr, flush=True)
 
@@ -441,7 +448,7 @@ def run(jobs: list[Job], previous: list[Row], args: argparse.Namespace, argv: li
         f"{len(jobs)} to run on {pool.description}"
     )
     writer = ResultWriter(args.out)
-    start = time.monotonic()
+    start, cpu_start = time.monotonic(), children_cpu_s()
     progress = Progress(total, previous, args.strategies)
     # Ctrl-C even when started with SIGINT ignored (e.g. in the background of a script).
     handler = signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -462,10 +469,18 @@ def run(jobs: list[Job], previous: list[Row], args: argparse.Namespace, argv: li
         writer.close()
     wall = max(time.monotonic() - start, 1e-9)
     log(
-        f"done: {len(jobs)} trials in {clock(wall)} ({3600 * len(jobs) / wall:.0f} trials/h); "
-        f"{total} in {args.out}"
+        f"done: {len(jobs)} trials in {clock(wall)} ({3600 * len(jobs) / wall:.0f} trials/h)"
+        f"{cpu_summary(pool, len(jobs), children_cpu_s() - cpu_start)}; {total} in {args.out}"
     )
     return 0
+
+
+def cpu_summary(pool: LocalPool | DaskPool, trials: int, cpu: float) -> str:
+    """The local workers' CPU time and trials per core-hour, a speed figure that other load on
+    the machine barely changes (Dask workers are not our processes: empty)."""
+    if not isinstance(pool, LocalPool) or cpu <= 0:
+        return ""
+    return f", worker CPU {clock(cpu)} ({3600 * trials / cpu:.0f} trials per core-hour)"
 
 
 def plot(path: Path) -> None:
