@@ -6,7 +6,7 @@ per robot-step (us) and where a tick goes:
 
     sense       World.sense: radio links, relative poses, odometry
     evaluation  World.ground_truth + Evaluator.observe: connectivity of the true links
-    view        medium.assemble_views: the local views of all live robots
+    view        Medium.views: the local views of all live robots
     controller  controller.step: every robot's rules, one batched call
     world       World.step: kinematics, physics, failures
     other       the rest of Trial.step (storing the broadcasts)
@@ -37,7 +37,6 @@ from swarm_eval.engine import Trial
 from swarm_robot import controller
 
 STAGES = ("sense", "evaluation", "view", "controller", "world")
-ASSEMBLE_VIEWS = engine.assemble_views
 
 
 class Clock:
@@ -69,13 +68,12 @@ def instrument(trial: Trial, clock: Clock) -> None:
     world.step = clock.wrap("world", world.step)
     world.ground_truth = clock.wrap("evaluation", world.ground_truth)
     trial.evaluator.observe = clock.wrap("evaluation", trial.evaluator.observe)
-    engine.assemble_views = clock.wrap("view", ASSEMBLE_VIEWS)
+    trial.medium.views = clock.wrap("view", trial.medium.views)
     engine.controller = SimpleNamespace(step=clock.wrap("controller", controller.step))
 
 
 def restore() -> None:
     """Undo the module-level wrapping of `instrument`."""
-    engine.assemble_views = ASSEMBLE_VIEWS
     engine.controller = controller
 
 

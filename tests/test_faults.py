@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import fields
 
 import numpy as np
 import psutil
@@ -15,7 +16,9 @@ from processes import ros_env, start, stop, wait_for_line
 
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_world.medium import assemble_views
+from swarm_robot import controller, wire
+from swarm_robot.local_view import Broadcast
+from swarm_world.medium import distinct_heard
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -180,9 +183,73 @@ def test_noise_and_loss_keep_a_400_robot_swarm_working():
         sensing = trial.world.sense()
         assert np.isfinite(sensing.rel_pos).all()
         assert trial.step() is None
-    view = assemble_views(trial.world.sense(), trial.broadcasts, trial.tick)
+    view = trial.medium.views(trial.world.sense(), trial.broadcasts, trial.tick)
     assert np.isfinite(view.heard.density).all() and np.isfinite(view.own.leader_velocity).all()
     assert trial.broadcasts.leader_hops.max(initial=0) < 1000
+
+
+def lossy_trial(**overrides):
+    """A 100-robot trial (strategy all) with 30% message loss whose views are recorded, with
+    the broadcast table each view was assembled from, as (sensing, view, table) per tick."""
+    settings = {"robots": 100, "leaders": 3, "max_time": 60.0, "message_loss": 0.3}
+    scenario, params = load_trial(None, **{**settings, **overrides})
+    trial = Trial(scenario, params)
+    recorded = []
+    views = trial.medium.views
+
+    def record(sensing, broadcasts, tick):
+        view = views(sensing, broadcasts, tick)
+        recorded.append((sensing, view, broadcasts.copy()))
+        return view
+
+    trial.medium.views = record
+    return trial, params, recorded
+
+
+def test_a_lost_message_leaves_the_broadcast_of_the_tick_last_heard():
+    trial, _, recorded = lossy_trial()
+    for _ in range(150):
+        assert trial.step() is None
+    stale = 0
+    for tick, (sensing, view, _) in enumerate(recorded):
+        assert np.array_equal(view.neighbour_id, sensing.ids[sensing.sender])
+        for age in range(4):
+            links = np.flatnonzero(sensing.age == age)
+            table = recorded[tick - age][2]  # what the senders had said when last heard
+            for f in fields(Broadcast):
+                heard, said = getattr(view.heard, f.name), getattr(table, f.name)
+                assert np.array_equal(heard[links], said[view.neighbour_id[links]]), f.name
+            stale += links.size if age else 0
+    assert stale > 1000 and recorded[-1][0].age.max() == 3
+
+
+def test_lossy_runs_are_reproducible_and_loss_0_ignores_the_timeout():
+    runs = []
+    for overrides in ({}, {}, {"message_loss": 0.0}, {"message_loss": 0.0, "neighbour_timeout": 0}):
+        trial, _, _ = lossy_trial(**overrides)
+        for _ in range(200):
+            trial.step()
+        runs.append((trial.world.positions.copy(), trial.broadcasts.copy()))
+    for (pos_a, said_a), (pos_b, said_b) in (runs[:2], runs[2:]):
+        assert np.array_equal(pos_a, pos_b)
+        for f in fields(Broadcast):
+            assert np.array_equal(getattr(said_a, f.name), getattr(said_b, f.name)), f.name
+    assert not np.array_equal(runs[0][0], runs[2][0])
+
+
+def test_a_lossy_view_on_the_wire_decides_as_headless():
+    trial, params, recorded = lossy_trial()
+    for _ in range(150):
+        trial.step()
+    sensing, view, _ = recorded[-1]
+    assert sensing.age.any()
+    senders, heard_row, heard = distinct_heard(view)
+    msg = wire.view_to_msg(sensing.ids, view, senders, heard_row, heard)
+    ids, received = wire.view_from_msg(msg, view.own)
+    whole, sent = controller.step(view, params), controller.step(received, params)
+    assert np.array_equal(ids, sensing.ids) and np.array_equal(whole.command, sent.command)
+    for f in fields(Broadcast):
+        assert np.array_equal(getattr(whole.broadcast, f.name), getattr(sent.broadcast, f.name))
 
 
 def test_bad_commands_are_clamped_and_logged_once_per_robot(caplog):

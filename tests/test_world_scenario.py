@@ -44,6 +44,8 @@ BAD_VALUES = [
     ("distance_noise", math.nan),
     ("heading_noise", -1.0),
     ("message_loss", 1.01),
+    ("neighbour_timeout", -1),
+    ("neighbour_timeout", 2.5),
     ("strategy", "fancy"),
     ("strategy", 3),
 ]

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from swarm_world.leaders import TRAJECTORIES, FixedDirections, Radial
+from swarm_world.neighbours import NeighbourTable
 from swarm_world.scenario import Scenario
 from swarm_world.world import World
 
@@ -53,12 +54,71 @@ def test_sensing_noise_and_loss_do_not_shift_other_streams():
         distance_noise=0.1,
         heading_noise=0.1,
         message_loss=0.3,
+        neighbour_timeout=0,
     )
     a, b = run(SPARSE.replace(robots=60, arena=6.0), 50), run(noisy, 50)
     assert np.array_equal(a.ground_truth().positions, b.ground_truth().positions)
     clean, lossy = a.sense(), b.sense()
     assert np.array_equal(b.true_links[0], clean.receiver)
     assert 0.5 < len(lossy.receiver) / len(clean.receiver) < 0.9
+    remembered = run(noisy.replace(neighbour_timeout=3), 50).sense()
+    assert 0.97 < len(remembered.receiver) / len(clean.receiver) <= 1.0
+
+
+def test_neighbour_table_bridges_lost_messages_for_timeout_ticks():
+    table = NeighbourTable(timeout=3)
+    keys = np.array([4, 7, 9])
+    pose = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
+    delivered, age, pos, heading = table.deliver(
+        keys, np.array([True, True, False]), pose[:2], np.array([0.1, 0.2]), tick=0
+    )
+    assert delivered.tolist() == [True, True, False]  # 9 was never heard: not a neighbour
+    assert age.tolist() == [0, 0]
+    for tick in (1, 2, 3):  # 7 lost for 1-3 ticks: still there, with the pose of tick 0
+        moved = pose[:1] + tick
+        delivered, age, pos, heading = table.deliver(
+            keys[:2], np.array([True, False]), moved, np.array([0.3]), tick
+        )
+        assert delivered.tolist() == [True, True] and age.tolist() == [0, tick]
+        np.testing.assert_array_equal(pos, [moved[0], [0.0, 1.0]])
+        np.testing.assert_array_equal(heading, [0.3, 0.2])
+    delivered, age, _, _ = table.deliver(
+        keys[:2], np.array([True, False]), pose[:1], np.array([0.0]), tick=4
+    )
+    assert delivered.tolist() == [True, False] and age.tolist() == [0]  # timed out
+    delivered, age, pos, _ = table.deliver(
+        keys[:2], np.array([False, True]), pose[1:2], np.array([0.0]), tick=5
+    )
+    assert delivered.tolist() == [True, True] and age.tolist() == [1, 0]
+    table.deliver(keys[1:2], np.array([True]), pose[1:2], np.array([0.0]), tick=6)
+    delivered, _, _, _ = table.deliver(
+        keys[:2], np.array([False, True]), pose[1:2], np.array([0.0]), tick=7
+    )
+    assert delivered.tolist() == [False, True]  # 4 left range at tick 6: forgotten at once
+
+
+def test_lost_links_carry_the_pose_last_received_and_time_out():
+    scenario = SPARSE.replace(robots=60, arena=6.0, message_loss=0.5, bearing_noise=0.1)
+    world = World(scenario)
+    rng = np.random.default_rng(0)
+    heard: list[dict[tuple[int, int], np.ndarray]] = []
+    stale = missing = 0
+    for tick in range(40):
+        sensing = world.sense()
+        ids = sensing.ids
+        true = set(zip(*(ids[end].tolist() for end in world.true_links), strict=True))
+        pairs = list(zip(ids[sensing.receiver].tolist(), ids[sensing.sender].tolist(), strict=True))
+        assert set(pairs) <= true and sensing.age.max(initial=0) <= 3
+        heard.append({})
+        for pair, age, pos in zip(pairs, sensing.age.tolist(), sensing.rel_pos, strict=True):
+            if age == 0:
+                heard[tick][pair] = pos
+            else:
+                np.testing.assert_array_equal(pos, heard[tick - age][pair])
+                stale += 1
+        missing += len(true) - len(pairs)
+        world.step(rng.normal(0.0, 0.5, (len(ids), 2)))
+    assert stale > 1000 and missing > 50
 
 
 def test_leaders_move_radially_at_the_cap_after_warmup():

@@ -1,7 +1,8 @@
 """The headless engine: the world and every robot's rules in one process, at numpy speed.
 
 Each tick: the world senses (links, relative poses, odometry), every live robot's local view
-is assembled from that and the broadcasts of the previous tick, all robots decide in one
+is assembled from that and the broadcasts of the previous tick (of the tick a neighbour was
+last heard, when its messages were lost; `swarm_world.medium.Medium`), all robots decide in one
 batched call of the controller (the same code the ROS 2 robot nodes run), the world applies
 the commands, and the evaluator checks connectivity on the tick's noiseless links.
 """
@@ -19,7 +20,7 @@ from swarm_eval.evaluation import Evaluator, Outcome
 from swarm_robot import controller
 from swarm_robot.local_view import Broadcast
 from swarm_robot.params import ControllerParams
-from swarm_world.medium import assemble_views
+from swarm_world.medium import Medium
 from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import Scenario
 from swarm_world.world import World
@@ -59,6 +60,7 @@ class Trial:
         self.params = params or controller_params(scenario)
         self.world = World(scenario, physics)
         self.broadcasts = Broadcast.initial(scenario.robots, scenario.leaders)
+        self.medium = Medium(scenario)
         self.evaluator = Evaluator(scenario.robots, scenario.radio_range, scenario.robot_radius)
         self.tick = 0
 
@@ -77,7 +79,8 @@ class Trial:
             )
             if outcome is not None:
                 return outcome
-        decision = controller.step(assemble_views(sensing, self.broadcasts, self.tick), self.params)
+        view = self.medium.views(sensing, self.broadcasts, self.tick)
+        decision = controller.step(view, self.params)
         self.broadcasts.put(sensing.ids, decision.broadcast)
         self.world.step(decision.command)
         self.tick += 1

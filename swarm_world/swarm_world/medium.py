@@ -7,23 +7,57 @@ world node both deliver exactly these views; a node splits them into its robots'
 
 The live robots' broadcasts are copied once per tick (`LocalView.own`); every link hears its
 sender's row of that copy, gathered per field only when a rule reads it (`Heard`).
+
+With message loss, a link of age a (its last message arrived a ticks ago, see
+`swarm_world.neighbours`) hears the broadcast its receiver got then: row `sender` of the
+broadcast table of a ticks ago, which `Medium` remembers for `neighbour_timeout` ticks.
 """
 
 from __future__ import annotations
 
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import fields
+
 import numpy as np
 
 from swarm_robot.local_view import Broadcast, Heard, LocalView
+from swarm_world.scenario import Scenario
 from swarm_world.world import Sensing
 
 
-def assemble_views(sensing: Sensing, broadcasts: Broadcast, tick: int) -> LocalView:
+class Medium:
+    """The radio medium of one trial: local views, with the broadcast tables of the last
+    `neighbour_timeout` ticks for links heard late (kept only when messages can be lost)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        depth = scenario.neighbour_timeout if scenario.message_loss > 0.0 else 0
+        self.past: deque[Broadcast] = deque(maxlen=depth)
+
+    def views(self, sensing: Sensing, broadcasts: Broadcast, tick: int) -> LocalView:
+        """`assemble_views` of this tick; then `broadcasts` is remembered as one tick old."""
+        view = assemble_views(sensing, broadcasts, tick, self.past)
+        if self.past.maxlen:
+            self.past.appendleft(broadcasts.copy())
+        return view
+
+
+def assemble_views(
+    sensing: Sensing, broadcasts: Broadcast, tick: int, past: Sequence[Broadcast] = ()
+) -> LocalView:
     """The local views of all live robots, rows in `sensing.ids` order.
 
     broadcasts: one row per robot id (the whole swarm), the last thing each robot said.
+    past: the broadcast tables of 1, 2, ... ticks ago, at least as many as the oldest link.
     """
     ids = sensing.ids
     own = broadcasts.take(ids)
+    heard = Heard(own, sensing.sender)
+    if sensing.age.any():
+        if sensing.age.max() > len(past):
+            raise ValueError(f"links {sensing.age.max()} ticks old, {len(past)} tables kept")
+        table = stack([broadcasts, *(past[a] for a in range(sensing.age.max()))])
+        heard = Heard(table, sensing.age * len(broadcasts) + ids[sensing.sender])
     return LocalView(
         velocity=sensing.velocity,
         omega=sensing.omega,
@@ -34,8 +68,15 @@ def assemble_views(sensing: Sensing, broadcasts: Broadcast, tick: int) -> LocalV
         neighbour_id=ids[sensing.sender],
         rel_pos=sensing.rel_pos,
         rel_heading=sensing.rel_heading,
-        heard=Heard(own, sensing.sender),
+        heard=heard,
         tick=tick,
+    )
+
+
+def stack(tables: Sequence[Broadcast]) -> Broadcast:
+    """One Broadcast with the rows of `tables` one after the other."""
+    return Broadcast(
+        **{f.name: np.concatenate([getattr(t, f.name) for t in tables]) for f in fields(Broadcast)}
     )
 
 
@@ -60,7 +101,8 @@ def select(view: LocalView, rows: np.ndarray) -> LocalView:
     )
 
 
-def distinct_senders(view: LocalView) -> tuple[np.ndarray, np.ndarray]:
-    """(sender ids (k,) ascending, row (E,) of each link's sender among them)."""
-    senders, row = np.unique(view.neighbour_id, return_inverse=True)
-    return senders, row
+def distinct_heard(view: LocalView) -> tuple[np.ndarray, np.ndarray, Broadcast]:
+    """The k distinct broadcasts heard in a view of `assemble_views` (one per sender, or more
+    when some hear it late): (sender ids (k,), row (E,) of each link among them, the k rows)."""
+    rows, first, row = np.unique(view.heard.rows, return_index=True, return_inverse=True)
+    return view.neighbour_id[first], row, view.heard.table.take(rows)

@@ -54,7 +54,8 @@ class Scenario:
     bearing_noise: float = 0.0  # rad, std of the sensed bearing of a neighbour
     distance_noise: float = 0.0  # relative std of the sensed distance of a neighbour
     heading_noise: float = 0.0  # rad, std of the sensed relative heading of a neighbour
-    message_loss: float = 0.0  # probability that a directed link is missing in one tick
+    message_loss: float = 0.0  # probability that a directed link's message is lost in one tick
+    neighbour_timeout: int = 3  # ticks a receiver keeps a neighbour whose messages are lost
     strategy: str = "all"  # controller stage, one of STRATEGIES
 
     @property
@@ -181,6 +182,10 @@ _RANGES: dict[str, tuple[Callable[[Scenario], bool], str]] = {
     "distance_noise": (lambda s: 0.0 <= s.distance_noise < math.inf, "finite and >= 0"),
     "heading_noise": (lambda s: 0.0 <= s.heading_noise < math.inf, "finite and >= 0 (rad)"),
     "message_loss": (lambda s: 0.0 <= s.message_loss <= 1.0, "in [0, 1]"),
+    "neighbour_timeout": (
+        lambda s: s.neighbour_timeout >= 0,
+        "an integer >= 0 (ticks; 0 = a lost message loses the neighbour)",
+    ),
     "strategy": (lambda s: s.strategy in STRATEGIES, f"one of {', '.join(STRATEGIES)}"),
 }
 

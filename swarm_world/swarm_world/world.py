@@ -16,6 +16,9 @@ One tick (``step``), for the live robots in id order:
 Random streams: ``SeedSequence(seed).spawn(4)`` gives independent generators for
 placement, wheel noise, failures and sensing corruption, so that e.g. switching on
 message loss does not change where robots start or which robots fail.
+
+Message loss is a missed update: each receiver keeps a neighbour whose message was lost for up
+to ``neighbour_timeout`` ticks with what it last received (``neighbours.NeighbourTable``).
 """
 
 import dataclasses
@@ -28,6 +31,7 @@ from swarm_world import radio
 from swarm_world.failures import Failures
 from swarm_world.kinematics import DriveLimits, drive, wheel_noise
 from swarm_world.leaders import TRAJECTORIES
+from swarm_world.neighbours import NeighbourTable
 from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import Scenario
 
@@ -46,6 +50,7 @@ class Sensing:
     sender: IntArray  # (E,) link sender
     rel_pos: FloatArray  # (E, 2) sender position in the receiver's body frame, m
     rel_heading: FloatArray  # (E,) sender heading minus receiver heading, (-pi, pi], rad
+    age: IntArray  # (E,) ticks since the receiver last heard the sender (0: this tick)
     velocity: FloatArray  # (m, 2) odometry: own velocity in the body frame, m/s
     omega: FloatArray  # (m,) own turn rate, rad/s
     leader: IntArray  # (m,) leader index (= global id) or -1
@@ -111,6 +116,7 @@ class World:
         self._warned: set[int] = set()
         self._leader_start: FloatArray | None = None
         self.true_links: tuple[IntArray, IntArray] = (np.zeros(0, np.int64),) * 2
+        self.neighbours = NeighbourTable(s.neighbour_timeout)
         self._read_physics()
         self._start_leaders_if_due()
 
@@ -154,7 +160,7 @@ class World:
         receiver, sender = radio.links(self.positions, s.radio_range, s.robot_radius)
         self.true_links = (receiver, sender)
         rel_pos, rel_heading = radio.relative_poses(self.positions, self.headings, receiver, sender)
-        receiver, sender, rel_pos, rel_heading = self._corrupt(
+        receiver, sender, rel_pos, rel_heading, age = self._corrupt(
             receiver, sender, rel_pos, rel_heading
         )
         m = len(self.ids)
@@ -168,6 +174,7 @@ class World:
             sender=sender,
             rel_pos=rel_pos,
             rel_heading=rel_heading,
+            age=age,
             velocity=_rotate(self.velocities, -self.headings),
             omega=self.omega.copy(),
             leader=np.where(is_leader, self.ids, -1),
@@ -180,27 +187,44 @@ class World:
         sender: IntArray,
         rel_pos: FloatArray,
         rel_heading: FloatArray,
-    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
-        """Sensing noise and message loss (each only drawn when configured non-zero).
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, IntArray]:
+        """Message loss and sensing noise (each only drawn when configured non-zero).
+
+        Each directed link's message is lost with probability message_loss; the received
+        ones are measured with noise (``_measure``); the receivers' neighbour tables then
+        fill in the links lost for at most neighbour_timeout ticks. Returns the delivered
+        links and their age.
+        """
+        s = self.scenario
+        if s.message_loss == 0.0:
+            rel_pos, rel_heading = self._measure(rel_pos, rel_heading)
+            return receiver, sender, rel_pos, rel_heading, np.zeros(len(receiver), np.int64)
+        received = self._sensing_rng.random(len(receiver)) >= s.message_loss
+        rel_pos, rel_heading = self._measure(rel_pos[received], rel_heading[received])
+        key = self.ids[receiver] * s.robots + self.ids[sender]
+        delivered, age, rel_pos, rel_heading = self.neighbours.deliver(
+            key, received, rel_pos, rel_heading, self.tick
+        )
+        return receiver[delivered], sender[delivered], rel_pos, rel_heading, age
+
+    def _measure(
+        self, rel_pos: FloatArray, rel_heading: FloatArray
+    ) -> tuple[FloatArray, FloatArray]:
+        """Sensing noise on k received links.
 
         Bearing: rotated by N(0, bearing_noise); distance: scaled by max(0, 1 + N(0,
-        distance_noise)); relative heading: + N(0, heading_noise), re-wrapped; each directed
-        link is dropped with probability message_loss.
+        distance_noise)); relative heading: + N(0, heading_noise), re-wrapped.
         """
         s, rng = self.scenario, self._sensing_rng
-        if s.message_loss > 0.0:
-            keep = rng.random(len(receiver)) >= s.message_loss
-            receiver, sender = receiver[keep], sender[keep]
-            rel_pos, rel_heading = rel_pos[keep], rel_heading[keep]
         if s.bearing_noise > 0.0:
-            rel_pos = _rotate(rel_pos, rng.normal(0.0, s.bearing_noise, len(receiver)))
+            rel_pos = _rotate(rel_pos, rng.normal(0.0, s.bearing_noise, len(rel_pos)))
         if s.distance_noise > 0.0:
-            scale = np.maximum(0.0, 1.0 + rng.normal(0.0, s.distance_noise, len(receiver)))
+            scale = np.maximum(0.0, 1.0 + rng.normal(0.0, s.distance_noise, len(rel_pos)))
             rel_pos = rel_pos * scale[:, None]
         if s.heading_noise > 0.0:
-            noise = rng.normal(0.0, s.heading_noise, len(receiver))
+            noise = rng.normal(0.0, s.heading_noise, len(rel_pos))
             rel_heading = radio.wrap_angle(rel_heading + noise)
-        return receiver, sender, rel_pos, rel_heading
+        return rel_pos, rel_heading
 
     def _sanitise(self, commands: FloatArray) -> FloatArray:
         """(m, 2) commands with non-finite rows zeroed (logged once per id), norm <= max_speed."""

@@ -38,7 +38,7 @@ from swarm_robot import topics, wire
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.ros_params import declare_dataclass
 from swarm_world.markers import swarm_markers
-from swarm_world.medium import assemble_views, distinct_senders, select
+from swarm_world.medium import Medium, distinct_heard, select
 from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import ConfigError, Scenario
 from swarm_world.world import World
@@ -81,6 +81,7 @@ class WorldNode(Node):
         s = self.scenario
         self.world = World(s, physics)
         self.broadcasts = Broadcast.initial(s.robots, s.leaders)
+        self.medium = Medium(s)
         self.commands = np.zeros((s.robots, 2))
         self.answered = np.zeros(s.robots, bool)
         self.silent = np.zeros(s.robots, bool)
@@ -209,11 +210,9 @@ class WorldNode(Node):
                     single = select(part, np.array([k]))
                     host.publishers[robot].publish(wire.single_view_to_msg(robot, single, when))
             else:
-                senders, heard_row = distinct_senders(part)
+                senders, heard_row, heard = distinct_heard(part)
                 host.publishers[-1].publish(
-                    wire.view_to_msg(
-                        ids[rows], part, senders, heard_row, self.broadcasts.take(senders), when
-                    )
+                    wire.view_to_msg(ids[rows], part, senders, heard_row, heard, when)
                 )
 
     def publish_state(self, when: Time) -> None:
@@ -329,7 +328,7 @@ class WorldNode(Node):
         when = stamp(w.time)
         sensing = w.sense()
         self.publish_state(when)
-        view = assemble_views(sensing, self.broadcasts, self.tick)
+        view = self.medium.views(sensing, self.broadcasts, self.tick)
         self.answered[:] = False
         self.publish_views(view, sensing.ids, when)
         deadline = (
