@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from views import build_view, hexagonal_patch, lattice_strip
@@ -10,7 +12,7 @@ from swarm_robot import boundary, controller, density, leader
 from swarm_robot.gabriel import gabriel_links
 from swarm_robot.local_view import HOPS_UNKNOWN, Broadcast
 from swarm_robot.neighbourhood import Neighbourhood
-from swarm_robot.params import ControllerParams
+from swarm_robot.params import ControllerParams, ParameterError
 
 ALL = ControllerParams.preset("all")
 
@@ -204,3 +206,45 @@ def test_a_robot_alone_decides_without_neighbours():
     assert decision.broadcast.boundary[0]
     np.testing.assert_array_equal(decision.broadcast.leader_hops, [[HOPS_UNKNOWN] * 2])
     assert np.isfinite(decision.command).all()
+
+
+def test_command_smoothing_blends_the_last_command_turned_into_the_new_frame():
+    view = build_view(hexagonal_patch(2, 0.6))
+    own = view.own.copy()
+    own.command[:] = [0.3, 0.0]
+    view = replace(view, own=own, omega=np.full(view.robots, 6.0))  # 0.1 rad per tick
+    loose = ALL.replace(max_speed=100.0)
+    raw = controller.step(view, loose)
+    assert np.array_equal(raw.broadcast.command, raw.command)
+    smooth = controller.step(view, loose.replace(command_smoothing=0.75))
+    last = 0.3 * np.array([np.cos(-0.1), np.sin(-0.1)])
+    np.testing.assert_allclose(smooth.command, 0.75 * last + 0.25 * raw.command, atol=1e-12)
+    assert np.array_equal(smooth.broadcast.command, smooth.command)
+    with pytest.raises(ParameterError, match="command_smoothing"):
+        ALL.replace(command_smoothing=1.0)
+
+
+def jitter_under_noise(smoothing: float) -> float:
+    """Std of the tick-to-tick change of the commands on a static patch sensed with 5%
+    bearing and distance noise."""
+    positions = hexagonal_patch(3, 0.6)
+    params = ALL.replace(command_smoothing=smoothing)
+    rng = np.random.default_rng(2)
+    broadcasts = Broadcast.initial(len(positions), 1)
+    commands = []
+    for _ in range(300):
+        view = build_view(positions, broadcasts=broadcasts)
+        bearing = rng.normal(0.0, 0.05, view.links)
+        scale = 1.0 + rng.normal(0.0, 0.05, view.links)[:, None]
+        c, s = np.cos(bearing), np.sin(bearing)
+        x, y = view.rel_pos[:, 0], view.rel_pos[:, 1]
+        noisy = np.column_stack((c * x - s * y, s * x + c * y)) * scale
+        decision = controller.step(replace(view, rel_pos=noisy), params)
+        broadcasts = decision.broadcast
+        commands.append(decision.command)
+    return float(np.diff(np.array(commands[100:]), axis=0).std())
+
+
+def test_command_smoothing_damps_the_jitter_of_noisy_sensing():
+    raw, smooth = jitter_under_noise(0.0), jitter_under_noise(0.8)
+    assert raw > 0.0 and smooth < 0.5 * raw

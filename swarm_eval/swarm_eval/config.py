@@ -31,6 +31,7 @@ def controller_params(scenario: Scenario, overrides: dict | None = None) -> Cont
             robot_radius=scenario.robot_radius,
             max_speed=scenario.max_speed,
             warmup_ticks=scenario.warmup_ticks,
+            tick_rate=scenario.tick_rate,
         )
         return params.replace(**(overrides or {}))
     except (ParameterError, TypeError) as error:

@@ -8,6 +8,9 @@ uint32 id
 # Sender's own velocity from odometry [vx, vy] (m/s, sender body frame).
 float64[2] velocity
 
+# The motion vector the sender chose this tick [vx, vy] (m/s, sender body frame).
+float64[2] command
+
 # True if the sender has an open sector, i.e. lies on a boundary (exterior or hole).
 bool boundary
 

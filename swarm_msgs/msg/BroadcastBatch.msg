@@ -16,6 +16,9 @@ uint32[] id
 # [2] Sender velocity from odometry [vx, vy] (m/s, sender body frame).
 float64[] velocity
 
+# [2] The motion vector the sender chose this tick [vx, vy] (m/s, sender body frame).
+float64[] command
+
 # [1] True if the sender has an open sector (lies on a boundary).
 bool[] boundary
 

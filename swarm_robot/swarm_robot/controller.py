@@ -4,9 +4,10 @@
                                           + [off boundary] (w_l f_leader + w_h f_help)  Leader
                                           + w_c f_compression + [off boundary] w_d f_density )  All
 
-capped at max_speed. The input is a batch of local views; the output is a command in each
-robot's own frame and its new broadcast. There is no other state: what a robot remembers is
-what it broadcast last tick (`LocalView.own`).
+optionally low-passed with the last command (`smoothing`), capped at max_speed. The input is
+a batch of local views; the output is a command in each robot's own frame and its new
+broadcast. There is no other state: what a robot remembers is what it broadcast last tick
+(`LocalView.own`, its last command included).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from swarm_robot.gabriel import gabriel_links
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.neighbourhood import Neighbourhood, length
 from swarm_robot.params import ControllerParams
+from swarm_robot.smoothing import smoothed
 from swarm_robot.tension import tension_force
 
 
@@ -71,9 +73,10 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
         out.density = density.averaged_density(view, nb, out.density_raw)
         force += np.where(inner, p.weight_density * density.density_force(view, nb, p), 0.0)
 
-    command = p.inertia * view.velocity + (1.0 - p.inertia) * force
+    command = smoothed(view, p.inertia * view.velocity + (1.0 - p.inertia) * force, p)
     speed = length(command)[:, None]
     command = np.where(
         speed > p.max_speed, command * p.max_speed / np.maximum(speed, 1e-12), command
     )
-    return Decision(np.nan_to_num(command), out, ignored)
+    out.command = np.nan_to_num(command)
+    return Decision(out.command.copy(), out, ignored)

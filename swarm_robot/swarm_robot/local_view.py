@@ -65,6 +65,7 @@ class Broadcast:
     """The public variables of n robots, one row per robot (L = number of leaders).
 
     velocity: (n, 2) m/s, own odometry in the sender's frame.
+    command: (n, 2) m/s, the motion vector the sender chose, in its frame (`smoothing`).
     boundary: (n,) bool, the robot has an open sector (McLurkin and Demaine).
     boundary_angle: (n,) rad, running average of open-sector angles along its boundary.
     large_boundary: (n,) bool, on the exterior or on a hole too large to ignore.
@@ -81,6 +82,7 @@ class Broadcast:
     """
 
     velocity: np.ndarray
+    command: np.ndarray
     boundary: np.ndarray
     boundary_angle: np.ndarray
     large_boundary: np.ndarray
@@ -100,6 +102,7 @@ class Broadcast:
         """What a robot that has heard nothing yet broadcasts."""
         return cls(
             velocity=np.zeros((n, 2)),
+            command=np.zeros((n, 2)),
             boundary=np.zeros(n, bool),
             boundary_angle=np.full(n, np.pi),
             large_boundary=np.zeros(n, bool),

@@ -27,6 +27,8 @@ class ControllerParams:
         max_speed: m/s, the command is capped at this length.
     Combination: v_cmd = inertia * v + (1 - inertia) * sum_k weight_k * f_k (m/s).
         inertia: share of the current velocity kept (Olfati-Saber modified).
+        command_smoothing: share of the last command kept (swarm_robot.smoothing; 0 = off).
+        tick_rate: Hz, ticks per second (turns odometry's rate into a per-tick turn).
     Olfati-Saber flocking
         flock_eps: sigma-norm epsilon; flock_a, flock_b: action function gains (a <= b);
         flock_h: bump plateau (default robot_radius / radio_range);
@@ -63,6 +65,8 @@ class ControllerParams:
     robot_radius: float = 0.05
     max_speed: float = 1.0
     inertia: float = 0.8
+    command_smoothing: float = 0.0
+    tick_rate: int = 60
     flock_eps: float = 1.0
     flock_a: float = 5.0
     flock_b: float = 8.0
@@ -114,6 +118,7 @@ class ControllerParams:
             "flock_unit",
             "pursuit_hops",
             "density_target",
+            "tick_rate",
         )
         for name in positive:
             if not getattr(self, name) > 0:
@@ -128,6 +133,10 @@ class ControllerParams:
         ):
             if not 0 <= getattr(self, name) <= 1:
                 raise ParameterError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
+        if not 0 <= self.command_smoothing < 1:
+            raise ParameterError(
+                f"command_smoothing must be in [0, 1), got {self.command_smoothing!r}"
+            )
         if self.flock_a > self.flock_b:
             raise ParameterError("flock_a must be <= flock_b")
         if self.flock_distance >= self.radio_range:

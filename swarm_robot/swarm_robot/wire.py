@@ -61,6 +61,7 @@ def row_shape(name: str, leaders: int) -> tuple[int, ...]:
     """Shape of one robot's row of a Broadcast field."""
     return {
         "velocity": (2,),
+        "command": (2,),
         "leader_hops": (leaders,),
         "leader_velocity": (leaders, 2),
         "leader_direction": (leaders, 2),
