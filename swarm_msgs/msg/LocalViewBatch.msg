@@ -43,6 +43,7 @@ float64[] rel_heading
 # [per edge] Row of `heard` that holds the broadcast this edge carries.
 uint32[] heard_row
 
-# The last broadcasts of the distinct neighbours of the batch, one row each; an edge hears
-# row heard_row[k]. (Each neighbour is sent once even when several robots hear it.)
+# The distinct broadcasts heard in the batch, one row each; an edge hears row heard_row[k].
+# (Each neighbour's last broadcast is sent once even when several robots hear it; a
+# neighbour whose newer messages some receivers lost also has the older row they heard.)
 BroadcastBatch heard
