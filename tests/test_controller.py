@@ -213,7 +213,7 @@ def test_command_smoothing_blends_the_last_command_turned_into_the_new_frame():
     own = view.own.copy()
     own.command[:] = [0.3, 0.0]
     view = replace(view, own=own, omega=np.full(view.robots, 6.0))  # 0.1 rad per tick
-    loose = ALL.replace(max_speed=100.0)
+    loose = ALL.replace(max_speed=100.0, command_smoothing=0.0)
     raw = controller.step(view, loose)
     assert np.array_equal(raw.broadcast.command, raw.command)
     smooth = controller.step(view, loose.replace(command_smoothing=0.75))

@@ -65,7 +65,7 @@ class ControllerParams:
     robot_radius: float = 0.05
     max_speed: float = 1.0
     inertia: float = 0.8
-    command_smoothing: float = 0.0
+    command_smoothing: float = 0.8
     tick_rate: int = 60
     flock_eps: float = 1.0
     flock_a: float = 5.0
