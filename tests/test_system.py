@@ -60,7 +60,7 @@ def assert_same_run(distributed: dict, reference: dict, positions: np.ndarray) -
 
 
 def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
-    trial = dict(strategy="all", robots=60, leaders=3, max_time=40.0, seed=0)
+    trial = dict(strategy="all", robots=60, leaders=3, max_time=60.0, seed=0)
     distributed = launch(
         tmp_path,
         ros_domain_id,
@@ -69,7 +69,7 @@ def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
         "--leaders",
         "3",
         "--max-time",
-        "40",
+        "60",
         "--processes",
         "2",
         "--seed",
