@@ -80,6 +80,29 @@ def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
     assert_same_run(distributed, reference, positions)
 
 
+def test_noisy_lossy_run_reproduces_the_headless_run(tmp_path, ros_domain_id):
+    """5% noise and 10% loss: stale neighbours (the medium's older broadcast tables) cross the
+    batch messages and the run is still the headless one, to the bit."""
+    faults = dict(message_loss=0.1, bearing_noise=0.05, distance_noise=0.05, heading_noise=0.05)
+    trial = dict(strategy="all", robots=30, leaders=2, max_time=40.0, seed=2, **faults)
+    distributed = launch(
+        tmp_path,
+        ros_domain_id,
+        "--robots",
+        "30",
+        "--leaders",
+        "2",
+        "--max-time",
+        "40",
+        "--seed",
+        "2",
+        *(arg for key, value in faults.items() for arg in ("--set", f"{key}={value}")),
+    )
+    reference, positions = headless(**trial)
+    assert distributed["disconnected"]
+    assert_same_run(distributed, reference, positions)
+
+
 def test_per_robot_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
     trial = dict(strategy="all", robots=8, leaders=2, max_time=20.0, seed=0, failure_rate=0.05)
     distributed = launch(
