@@ -59,22 +59,24 @@ def assert_same_run(distributed: dict, reference: dict, positions: np.ndarray) -
     np.testing.assert_allclose(final, positions, atol=1e-9)
 
 
+LAUNCH_OPTIONS = ("strategy", "robots", "leaders", "max_time", "seed", "failure_rate")
+"""Scenario keys that swarm-launch takes as options; it takes the others with --set."""
+
+
+def launch_trial(tmp_path: Path, domain: int, trial: dict, *extra: str) -> dict:
+    """`launch` of the scenario `trial` (the keyword arguments of `headless`)."""
+    args = []
+    for key, value in trial.items():
+        if key in LAUNCH_OPTIONS:
+            args += [f"--{key.replace('_', '-')}", str(value)]
+        else:
+            args += ["--set", f"{key}={value}"]
+    return launch(tmp_path, domain, *args, *extra)
+
+
 def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
     trial = dict(strategy="all", robots=60, leaders=3, max_time=60.0, seed=0)
-    distributed = launch(
-        tmp_path,
-        ros_domain_id,
-        "--robots",
-        "60",
-        "--leaders",
-        "3",
-        "--max-time",
-        "60",
-        "--processes",
-        "2",
-        "--seed",
-        "0",
-    )
+    distributed = launch_trial(tmp_path, ros_domain_id, trial, "--processes", "2")
     reference, positions = headless(**trial)
     assert distributed["disconnected"]
     assert_same_run(distributed, reference, positions)
@@ -85,19 +87,7 @@ def test_noisy_lossy_run_reproduces_the_headless_run(tmp_path, ros_domain_id):
     batch messages and the run is still the headless one, to the bit."""
     faults = dict(message_loss=0.1, bearing_noise=0.05, distance_noise=0.05, heading_noise=0.05)
     trial = dict(strategy="all", robots=30, leaders=2, max_time=40.0, seed=2, **faults)
-    distributed = launch(
-        tmp_path,
-        ros_domain_id,
-        "--robots",
-        "30",
-        "--leaders",
-        "2",
-        "--max-time",
-        "40",
-        "--seed",
-        "2",
-        *(arg for key, value in faults.items() for arg in ("--set", f"{key}={value}")),
-    )
+    distributed = launch_trial(tmp_path, ros_domain_id, trial)
     reference, positions = headless(**trial)
     assert distributed["disconnected"]
     assert_same_run(distributed, reference, positions)
@@ -105,21 +95,8 @@ def test_noisy_lossy_run_reproduces_the_headless_run(tmp_path, ros_domain_id):
 
 def test_per_robot_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
     trial = dict(strategy="all", robots=8, leaders=2, max_time=20.0, seed=0, failure_rate=0.05)
-    distributed = launch(
-        tmp_path,
-        ros_domain_id,
-        "--robots",
-        "8",
-        "--leaders",
-        "2",
-        "--max-time",
-        "20",
-        "--failure-rate",
-        "0.05",
-        "--mode",
-        "per_robot",
-        "--processes",
-        "2",
+    distributed = launch_trial(
+        tmp_path, ros_domain_id, trial, "--mode", "per_robot", "--processes", "2"
     )
     reference, positions = headless(**trial)
     assert distributed["disconnected"]
@@ -129,22 +106,7 @@ def test_per_robot_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
 
 def test_swapped_ideal_world_runs_the_same_robots(tmp_path, ros_domain_id):
     trial = dict(strategy="leader", robots=30, leaders=2, max_time=40.0, seed=2)
-    distributed = launch(
-        tmp_path,
-        ros_domain_id,
-        "--world",
-        "ideal_world",
-        "--strategy",
-        "leader",
-        "--robots",
-        "30",
-        "--leaders",
-        "2",
-        "--max-time",
-        "40",
-        "--seed",
-        "2",
-    )
+    distributed = launch_trial(tmp_path, ros_domain_id, trial, "--world", "ideal_world")
     reference, positions = headless(KinematicDiscs, **trial)
     pymunk_reference, _ = headless(**trial)
     assert distributed["disconnected"]
