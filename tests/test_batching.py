@@ -22,10 +22,13 @@ from swarm_robot.params import ControllerParams
 from swarm_world.medium import assemble_views, select
 
 
-@pytest.fixture(scope="module")
-def swarm() -> tuple[LocalView, ControllerParams, Decision]:
-    """The views of all 200 robots at tick 300 of a trial (strategy all), and their decision."""
-    scenario, params = load_trial(None, strategy="all", robots=200, leaders=5, max_time=10.0)
+@pytest.fixture(scope="module", params=["all", "stretch"])
+def swarm(request) -> tuple[LocalView, ControllerParams, Decision]:
+    """The views of all 200 robots at tick 300 of a trial (strategies all and stretch, which
+    has the most mechanisms), and their decision."""
+    scenario, params = load_trial(
+        None, strategy=request.param, robots=200, leaders=5, max_time=10.0
+    )
     trial = Trial(scenario, params)
     for _ in range(300):
         assert trial.step() is None
@@ -47,12 +50,15 @@ def assert_rows_equal(whole: Decision, rows: np.ndarray, part: Decision) -> None
 
 
 def test_the_view_is_realistic(swarm):
-    view, _, whole = swarm
+    view, params, whole = swarm
     assert view.links > 10 * view.robots
     assert whole.broadcast.large_boundary.any() and not whole.broadcast.large_boundary.all()
     assert (whole.broadcast.thickness > 1).any()
     assert (whole.broadcast.leader_hops < 10).all()
     assert 0 < whole.ignored.sum() < view.links
+    if params.use_demand:
+        assert 0 < (whole.broadcast.demand == 1).sum() < view.robots
+        assert (0 < whole.broadcast.demand).sum() > (whole.broadcast.demand == 1).sum()
 
 
 @pytest.mark.parametrize("seed", range(6))

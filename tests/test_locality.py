@@ -12,7 +12,8 @@ from swarm_robot import controller
 from swarm_robot.local_view import Broadcast
 from swarm_robot.params import ControllerParams
 
-PARAMS = ControllerParams.preset("all", warmup_ticks=0)
+PARAMS = ControllerParams.preset("stretch", warmup_ticks=0)
+"""The strategy with every mechanism (the paper's All, and critical links and demand flow)."""
 LEADERS = {0: 0, 1: 1, 2: 2}
 
 

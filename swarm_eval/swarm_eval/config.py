@@ -18,7 +18,7 @@ from pathlib import Path
 
 import yaml
 
-from swarm_robot.params import ControllerParams, ParameterError
+from swarm_robot.params import STRATEGIES, ControllerParams, ParameterError
 from swarm_world.scenario import ConfigError, Scenario
 
 
@@ -60,7 +60,7 @@ def load_trial(
 
 def add_trial_arguments(ap: argparse.ArgumentParser) -> None:
     """The command-line overrides of a trial's main Scenario keys."""
-    ap.add_argument("--strategy", choices=("base", "leader", "all"))
+    ap.add_argument("--strategy", choices=STRATEGIES)
     ap.add_argument("--robots", type=int)
     ap.add_argument("--leaders", type=int)
     ap.add_argument("--failure-rate", type=float, help="probability per robot per simulated s")

@@ -51,3 +51,6 @@ float64 density_raw
 
 # Robot density averaged over time and neighbours (robots/m^2).
 float64 density
+
+# Demand for robots at a tense critical link, decaying per hop (dimensionless, strategy stretch).
+float64 demand

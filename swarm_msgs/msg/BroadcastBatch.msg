@@ -57,3 +57,6 @@ float64[] density_raw
 
 # [1] Robot density averaged over time and neighbours (robots/m^2).
 float64[] density
+
+# [1] Demand for robots at a tense critical link, decaying per hop (strategy stretch).
+float64[] demand

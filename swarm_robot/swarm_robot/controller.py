@@ -2,7 +2,8 @@
 
     v_cmd = inertia * v + (1 - inertia) * ( w_f u_flock + w_t f_tension                 Base
                                           + [off boundary] (w_l f_leader + w_h f_help)  Leader
-                                          + w_c f_compression + [off boundary] w_d f_density )  All
+                                          + w_c f_compression + [off boundary] w_d f_density   All
+                                          + f_critical + f_demand )                          stretch
 
 optionally low-passed with the last command (`smoothing`), capped at max_speed. The input is
 a batch of local views; the output is a command in each robot's own frame and its new
@@ -16,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_robot import boundary, density, leader, thickness
+from swarm_robot import boundary, critical, demand, density, leader, thickness
 from swarm_robot.flocking import flocking_force
 from swarm_robot.gabriel import gabriel_links
 from swarm_robot.local_view import Broadcast, LocalView
@@ -72,6 +73,15 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
         out.density_raw = density.raw_density(nb, edge, p)
         out.density = density.averaged_density(view, nb, out.density_raw)
         force += np.where(inner, p.weight_density * density.density_force(view, nb, p), 0.0)
+
+    if p.use_critical or p.use_demand:
+        crit = critical.critical_links(view, nb, p)
+        if p.use_critical and not warm:
+            force += crit.force
+        if p.use_demand:
+            out.demand, pull = demand.demand_flow(view, nb, crit, p)
+            if not warm:
+                force += pull
 
     command = smoothed(view, p.inertia * view.velocity + (1.0 - p.inertia) * force, p)
     speed = length(command)[:, None]

@@ -79,6 +79,7 @@ class Broadcast:
     thickness_ema: (n,) hops, exponential moving average of t(r).
     density_raw: (n,) robots/m^2, own estimate.
     density: (n,) robots/m^2, averaged with the neighbours' own estimates.
+    demand: (n,) demand for robots at a tense critical link, decaying per hop (stretch).
     """
 
     velocity: np.ndarray
@@ -96,6 +97,7 @@ class Broadcast:
     thickness_ema: np.ndarray
     density_raw: np.ndarray
     density: np.ndarray
+    demand: np.ndarray
 
     @classmethod
     def initial(cls, n: int, leaders: int) -> Broadcast:
@@ -116,6 +118,7 @@ class Broadcast:
             thickness_ema=np.zeros(n),
             density_raw=np.zeros(n),
             density=np.zeros(n),
+            demand=np.zeros(n),
         )
 
     @property

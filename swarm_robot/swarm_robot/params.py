@@ -10,7 +10,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-STRATEGIES = ("base", "leader", "all")
+STRATEGIES = ("base", "leader", "all", "stretch")
 
 
 class ParameterError(ValueError):
@@ -56,8 +56,16 @@ class ControllerParams:
     Density
         density_target: robots/m^2; close_range: m, neighbours closer weigh close_weight.
         weight_density.
+    Critical-link tension (swarm_robot.critical; strategy stretch)
+        critical_share: a neighbour k closes a triangle over link j when |q_k - q_j| < share *
+        radio_range; critical_slack: share of radio_range beyond which a critical link is
+        tense; critical_gain: m/s, K of the pull K (d - c R) / (R - d); critical_cap: m/s, the
+        pull's cap per link.
+    Demand flow (swarm_robot.demand; strategy stretch)
+        demand_decay: factor per hop; weight_demand: m/s at demand 1.
     Stages
-        use_leader, use_thickness, use_density: the mechanisms beyond Base.
+        use_leader, use_thickness, use_density: the mechanisms beyond Base (the paper's);
+        use_critical, use_demand: beyond the paper (strategy stretch).
         warmup_ticks: ticks at the start with only flocking, boundary and density forces.
     """
 
@@ -95,9 +103,17 @@ class ControllerParams:
     close_range: float = 0.15
     close_weight: float = 2.0
     weight_density: float = 1.0
+    critical_share: float = 0.95
+    critical_slack: float = 0.8
+    critical_gain: float = 0.5
+    critical_cap: float = 1.0
+    demand_decay: float = 0.9
+    weight_demand: float = 0.5
     use_leader: bool = True
     use_thickness: bool = True
     use_density: bool = True
+    use_critical: bool = False
+    use_demand: bool = False
     warmup_ticks: int = 100
 
     def __post_init__(self) -> None:
@@ -130,6 +146,9 @@ class ControllerParams:
             "help_decay",
             "thickness_ema",
             "flock_h",
+            "critical_share",
+            "critical_slack",
+            "demand_decay",
         ):
             if not 0 <= getattr(self, name) <= 1:
                 raise ParameterError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
@@ -145,17 +164,25 @@ class ControllerParams:
     @classmethod
     def preset(cls, strategy: str, **overrides: object) -> ControllerParams:
         """The paper's strategies: base = flocking + boundary + tension; leader = base +
-        leader forces; all = leader + thickness contraction + density."""
+        leader forces; all = leader + thickness contraction + density; and ours: stretch =
+        all + critical-link tension + demand flow."""
         if strategy not in STRATEGIES:
             raise ParameterError(
                 f"strategy must be one of {', '.join(STRATEGIES)}; got {strategy!r}"
             )
         stages = {
-            "base": (False, False, False),
-            "leader": (True, False, False),
-            "all": (True, True, True),
+            "base": (False, False, False, False),
+            "leader": (True, False, False, False),
+            "all": (True, True, True, False),
+            "stretch": (True, True, True, True),
         }[strategy]
-        base = cls(use_leader=stages[0], use_thickness=stages[1], use_density=stages[2])
+        base = cls(
+            use_leader=stages[0],
+            use_thickness=stages[1],
+            use_density=stages[2],
+            use_critical=stages[3],
+            use_demand=stages[3],
+        )
         return base.replace(**overrides)
 
     def replace(self, **overrides: object) -> ControllerParams:

@@ -16,9 +16,8 @@ from typing import Any
 
 import yaml
 
+from swarm_robot.params import STRATEGIES
 from swarm_world.leaders import TRAJECTORIES
-
-STRATEGIES = ("base", "leader", "all")
 
 
 class ConfigError(ValueError):

@@ -1,0 +1,71 @@
+"""Demand flow: spare robots of the thick parts move toward the thin parts that need them.
+
+A robot with a tense critical link (swarm_robot.critical) asks for help; the request spreads
+hop by hop, weakening by a factor g (demand_decay) per hop,
+
+    D(r) = 1 if r is tense, else g max_{n in N_r} D(n)        (D(n): n's broadcast),
+
+and a robot that holds no critical link and has no leader neighbour, so that it can leave
+its place without cutting anything, moves toward its neighbour of highest demand,
+
+    f_r = w D(r) q_n* / |q_n*|,   n* = argmax_n D(n)   (m/s, w = weight_demand).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from swarm_robot.critical import CriticalState
+from swarm_robot.local_view import LocalView
+from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.params import ControllerParams
+
+
+@njit(cache=True)
+def demand_kernel(
+    heard: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    distance: np.ndarray,
+    start: np.ndarray,
+    count: np.ndarray,
+    tense: np.ndarray,
+    free: np.ndarray,
+    decay: float,
+    weight: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(B,) D(r) and (B, 2) m/s the pull of the free robots toward their neediest neighbour."""
+    robots = start.shape[0]
+    demand = np.zeros(robots)
+    force = np.zeros((robots, 2))
+    for b in range(robots):
+        best, at = 0.0, -1
+        for e in range(start[b], start[b] + count[b]):
+            if heard[e] > best:
+                best, at = heard[e], e
+        demand[b] = 1.0 if tense[b] else decay * best
+        if free[b] and at >= 0 and distance[at] > 0.0:
+            pull = weight * demand[b]
+            force[b, 0] = pull * x[at] / distance[at]
+            force[b, 1] = pull * y[at] / distance[at]
+    return demand, force
+
+
+def demand_flow(
+    view: LocalView, nb: Neighbourhood, crit: CriticalState, p: ControllerParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """((B,) demand to broadcast, (B, 2) m/s pull of the robots free to move)."""
+    free = ~crit.has_critical & ~crit.leader_near & (view.leader < 0)
+    return demand_kernel(
+        view.heard.demand,
+        nb.x,
+        nb.y,
+        nb.distance,
+        nb.start,
+        nb.count,
+        crit.tense,
+        free,
+        p.demand_decay,
+        p.weight_demand,
+    )
