@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -28,7 +28,8 @@ from swarm_world.world import World
 
 @dataclass
 class TrialResult:
-    """One trial, as `swarm-sim` prints it."""
+    """One trial, as `swarm-sim` prints it; the last fields say where it broke
+    (swarm_eval.diagnostics.Breakage; None when it did not)."""
 
     strategy: str
     robots: int
@@ -45,6 +46,13 @@ class TrialResult:
     leaders_split_t: float | None
     wall_s: float
     steps_per_s: float
+    detached_robots: int | None = None
+    detached_leaders: int | None = None
+    gap_m: float | None = None
+    gap_leader_m: float | None = None
+    gap_robots: int | None = None
+    thin_share: float | None = None
+    tree_length: float | None = None
 
 
 class Trial:
@@ -123,4 +131,5 @@ class Trial:
             leaders_split_t=split / s.tick_rate if split else None,
             wall_s=wall,
             steps_per_s=self.tick / wall if wall > 0 else 0.0,
+            **(asdict(outcome.breakage) if outcome.breakage else {}),
         )

@@ -9,14 +9,16 @@ minimal tree length of the leaders' positions,
     ratio_alive = L / (alive * range),   ratio_all = L / (robots * range),
 
 to compare with 0.3215, the performance of the 3.11-approximation for relay placement.
+Where and how the swarm broke is measured too (swarm_eval.diagnostics).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from swarm_eval.diagnostics import Breakage, breakage, graph_tree_length
 from swarm_eval.steiner import steiner_length
 from swarm_world.radio import components, connected, links
 
@@ -38,6 +40,7 @@ class Outcome:
     steiner_length: float
     ratio_alive: float
     ratio_all: float
+    breakage: Breakage | None = None
 
 
 class Evaluator:
@@ -49,6 +52,7 @@ class Evaluator:
         self.robot_radius = robot_radius
         self.leaders_split_tick = 0
         self.outcome: Outcome | None = None
+        self.last_connected: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def observe(
         self,
@@ -70,13 +74,26 @@ class Evaluator:
             return self.outcome
         receiver, sender = link_pairs or links(positions, self.radio_range, self.robot_radius)
         if connected(len(ids), receiver, sender):
+            self.last_connected = (ids, positions, receiver, sender)
             return None
         count, labels = components(len(ids), receiver, sender)
         leader_rows = np.searchsorted(ids, leader_ids)
         if self.leaders_split_tick == 0 and np.unique(labels[leader_rows]).size > 1:
             self.leaders_split_tick = tick
-        self.outcome = self.measure(True, tick, time, len(ids), count, positions[leader_rows])
+        outcome = self.measure(True, tick, time, len(ids), count, positions[leader_rows])
+        broke = breakage(
+            positions, labels, leader_rows, receiver, self.radio_range, self.tree_length(leader_ids)
+        )
+        self.outcome = replace(outcome, breakage=broke)
         return self.outcome
+
+    def tree_length(self, leader_ids: np.ndarray) -> float:
+        """m, the swarm's own tree between the leaders on the last connected tick (nan if none)."""
+        if self.last_connected is None:
+            return float("nan")
+        ids, positions, receiver, sender = self.last_connected
+        rows = np.searchsorted(ids, leader_ids)
+        return graph_tree_length(positions, receiver, sender, rows)
 
     def measure(
         self,

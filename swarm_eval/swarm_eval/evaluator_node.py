@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -127,6 +128,7 @@ class EvaluatorNode(Node):
             "leaders_split_t": split / s.tick_rate if split else None,
             "wall_s": wall,
             "steps_per_s": (out.tick - (self.first_tick or 0)) / wall,
+            **(asdict(out.breakage) if out.breakage else {}),
             "ids": list(msg.ids),
             "x": list(msg.x),
             "y": list(msg.y),
