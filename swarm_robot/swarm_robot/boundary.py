@@ -16,12 +16,13 @@ thickness and density mechanisms ignore).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_robot.local_view import LocalView, at
-from swarm_robot.neighbourhood import Neighbourhood, wrap_turn
+from swarm_robot.local_view import LocalView
+from swarm_robot.neighbourhood import Neighbourhood, kernel, segment_sum
 from swarm_robot.params import ControllerParams
 
 
@@ -30,8 +31,7 @@ class BoundaryState:
     """boundary, large: (B,) bool; gap: (B,) rad, widest open sector (2 pi when alone);
     left, right: (B,) link index of the neighbours bounding it (-1 if none), counter-clockwise
     from left to right; angle: (B,) rad, running average; closed_gap_mean: (B,) rad, mean
-    angle of the sectors that are not open (nan if none); sector_gap: (E,) rad, the sector
-    starting at each link; sector_open: (E,) bool."""
+    angle of the sectors that are not open (nan if none)."""
 
     boundary: np.ndarray
     large: np.ndarray
@@ -40,57 +40,97 @@ class BoundaryState:
     right: np.ndarray
     angle: np.ndarray
     closed_gap_mean: np.ndarray
-    sector_gap: np.ndarray
-    sector_open: np.ndarray
-
-
-def sectors(
-    view: LocalView, nb: Neighbourhood, p: ControllerParams
-) -> tuple[np.ndarray, np.ndarray]:
-    """(E,) angle of the sector from each link to the next counter-clockwise, and if it is open."""
-    following = nb.next_by_bearing
-    alone = following == np.arange(view.links)
-    gap = np.where(alone, 2 * np.pi, wrap_turn(nb.bearing[following] - nb.bearing))
-    dx, dy = nb.x[following] - nb.x, nb.y[following] - nb.y
-    apart = np.sqrt(dx * dx + dy * dy) >= p.radio_range
-    return gap, alone | (gap > p.open_angle) | apart
 
 
 def detect(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> BoundaryState:
     """Boundary flags, boundary neighbours and the small-hole filter for every robot."""
-    gap, is_open = sectors(view, nb, p)
-    open_gap = np.where(is_open, gap, -1.0)
-    widest = nb.max(open_gap, -1.0)
-    lonely = nb.count == 0
-    boundary = (widest >= 0) | lonely
-    links = np.arange(view.links)
-    best = is_open & (open_gap == nb.spread(widest))
-    left = nb.min(np.where(best, links, view.links), view.links)
-    left = np.where(left < view.links, left, -1)
-    right = at(nb.next_by_bearing, left, -1)
-    widest = np.where(lonely, 2 * np.pi, widest)
+    table, rows = view.heard.table_rows()
+    return BoundaryState(
+        *boundary_kernel(
+            nb.start,
+            nb.count,
+            nb.x,
+            nb.y,
+            nb.bearing,
+            nb.next_by_bearing,
+            view.own.boundary_angle,
+            table.boundary,
+            table.boundary_angle,
+            rows,
+            p.open_angle,
+            p.radio_range,
+            p.angle_smoothing,
+            p.small_hole_tolerance,
+        )
+    )
 
-    closed_count = nb.sum((~is_open).astype(float))
-    closed_total = nb.sum(np.where(is_open, 0.0, gap))
-    closed = np.where(closed_count > 0, closed_total / np.maximum(closed_count, 1), np.nan)
 
-    angle = running_angle(view, p, boundary, widest, left, right)
-    large = boundary & (angle >= np.pi - p.small_hole_tolerance)
-    return BoundaryState(boundary, large, widest, left, right, angle, closed, gap, is_open)
+@kernel
+def boundary_kernel(
+    start: np.ndarray,
+    count: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    bearing: np.ndarray,
+    following: np.ndarray,
+    own_angle: np.ndarray,
+    heard_boundary: np.ndarray,
+    heard_angle: np.ndarray,
+    rows: np.ndarray,
+    open_angle: float,
+    radio_range: float,
+    smoothing: float,
+    tolerance: float,
+) -> tuple:
+    """The fields of BoundaryState, per robot over its links (`following`: next by bearing).
 
-
-def running_angle(
-    view: LocalView,
-    p: ControllerParams,
-    boundary: np.ndarray,
-    gap: np.ndarray,
-    left: np.ndarray,
-    right: np.ndarray,
-) -> np.ndarray:
-    """(B,) rad, the boundary's average open-sector angle propagated along the boundary."""
-    own = view.own.boundary_angle
-    usable, angle = view.heard.at(("boundary", "boundary_angle"), np.stack((left, right)), (0, 0))
-    heard = np.where(usable, angle, own)
-    mixed = (own + heard[0] + heard[1]) / 3.0
-    updated = p.angle_smoothing * gap + (1.0 - p.angle_smoothing) * mixed
-    return np.where(boundary, updated, np.pi)
+    The sector from link e to following[e] is open when e is alone, its angle exceeds
+    `open_angle`, or the two neighbours are at least `radio_range` apart. The widest open
+    sector (the first such link on ties) names left and right; its angle enters the running
+    average with the boundary angles heard from left and right (own angle where they are not
+    on a boundary).
+    """
+    robots = start.shape[0]
+    boundary, large = np.zeros(robots, np.bool_), np.zeros(robots, np.bool_)
+    gap, angle, closed_mean = np.empty(robots), np.empty(robots), np.empty(robots)
+    left, right = np.full(robots, -1, np.int64), np.full(robots, -1, np.int64)
+    closed_gap = np.empty(x.shape[0])
+    for b in range(robots):
+        first, n = start[b], count[b]
+        widest, closed = -1.0, 0
+        for e in range(first, first + n):
+            after = following[e]
+            alone = after == e
+            if alone:
+                turn = 2 * np.pi
+            else:
+                turn = bearing[after] - bearing[e]
+                if turn < 0:
+                    turn += 2 * np.pi
+                elif turn >= 2 * np.pi:
+                    turn -= 2 * np.pi
+            dx, dy = x[after] - x[e], y[after] - y[e]
+            is_open = alone or turn > open_angle or math.sqrt(dx * dx + dy * dy) >= radio_range
+            closed_gap[e] = 0.0 if is_open else turn
+            if is_open and turn > widest:
+                widest, left[b] = turn, e
+            if not is_open:
+                closed += 1
+        boundary[b] = widest >= 0 or n == 0
+        gap[b] = 2 * np.pi if n == 0 else widest
+        if left[b] >= 0:
+            right[b] = following[left[b]]
+        closed_mean[b] = segment_sum(closed_gap, first, n) / closed if closed > 0 else np.nan
+        if not boundary[b]:
+            angle[b] = np.pi
+            continue
+        own = own_angle[b]
+        mixed = own
+        for side in (left[b], right[b]):
+            if side >= 0 and heard_boundary[rows[side]]:
+                mixed += heard_angle[rows[side]]
+            else:
+                mixed += own
+        angle[b] = smoothing * gap[b] + (1.0 - smoothing) * (mixed / 3.0)
+        large[b] = angle[b] >= np.pi - tolerance
+    return boundary, large, gap, left, right, angle, closed_mean

@@ -12,6 +12,7 @@ broadcast. There is no other state: what a robot remembers is what it broadcast 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,10 +21,13 @@ from swarm_robot import boundary, density, leader, thickness
 from swarm_robot.flocking import flocking_force
 from swarm_robot.gabriel import gabriel_links
 from swarm_robot.local_view import Broadcast, LocalView
-from swarm_robot.neighbourhood import Neighbourhood, length
+from swarm_robot.neighbourhood import Neighbourhood, kernel
 from swarm_robot.params import ControllerParams
 from swarm_robot.smoothing import smoothed
 from swarm_robot.tension import tension_force
+
+_LARGEST = float(np.finfo(np.float64).max)
+"""What np.nan_to_num makes of an infinite command component (with its sign)."""
 
 
 @dataclass
@@ -74,9 +78,24 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
         force += np.where(inner, p.weight_density * density.density_force(view, nb, p), 0.0)
 
     command = smoothed(view, p.inertia * view.velocity + (1.0 - p.inertia) * force, p)
-    speed = length(command)[:, None]
-    command = np.where(
-        speed > p.max_speed, command * p.max_speed / np.maximum(speed, 1e-12), command
-    )
-    out.command = np.nan_to_num(command)
+    out.command = capped(command, p.max_speed)
     return Decision(out.command.copy(), out, ignored)
+
+
+@kernel
+def capped(command: np.ndarray, max_speed: float) -> np.ndarray:
+    """(B, 2) m/s, the commands shortened to at most max_speed, nan as 0 and inf as the
+    largest float (np.nan_to_num)."""
+    out = np.empty(command.shape)
+    for r in range(command.shape[0]):
+        cx, cy = command[r, 0], command[r, 1]
+        speed = math.sqrt(cx * cx + cy * cy)
+        if speed > max_speed:
+            cx, cy = cx * max_speed / max(speed, 1e-12), cy * max_speed / max(speed, 1e-12)
+        for k, value in enumerate((cx, cy)):
+            if math.isnan(value):
+                value = 0.0
+            elif math.isinf(value):
+                value = _LARGEST if value > 0 else -_LARGEST
+            out[r, k] = value
+    return out

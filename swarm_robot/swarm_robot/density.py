@@ -16,37 +16,120 @@ repulsion from high local density neighbors"; we implement the description.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarm_robot.boundary import BoundaryState
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.neighbourhood import Neighbourhood, kernel, segment_sum, unit_component
 from swarm_robot.params import ControllerParams
-
-
-def observable_area(nb: Neighbourhood, state: BoundaryState, p: ControllerParams) -> np.ndarray:
-    """(B,) m^2, the disc of radio range with the widest exterior sector set to an average one."""
-    average = np.where(np.isnan(state.closed_gap_mean), 0.0, state.closed_gap_mean)
-    opening = np.where(state.boundary, np.minimum(state.gap, 2 * np.pi), 0.0)
-    filler = np.where(state.boundary, average, 0.0)
-    return 0.5 * p.radio_range**2 * np.maximum(2 * np.pi - opening + filler, 1e-6)
 
 
 def raw_density(nb: Neighbourhood, state: BoundaryState, p: ControllerParams) -> np.ndarray:
     """(B,) robots/m^2, own estimate."""
-    weight = np.where(nb.distance < p.close_range, p.close_weight, 1.0)
-    return nb.sum(weight) / observable_area(nb, state, p)
+    return raw_density_kernel(
+        nb.start,
+        nb.count,
+        nb.distance,
+        state.boundary,
+        state.gap,
+        state.closed_gap_mean,
+        p.radio_range,
+        p.close_range,
+        p.close_weight,
+    )
+
+
+@kernel
+def raw_density_kernel(
+    start: np.ndarray,
+    count: np.ndarray,
+    distance: np.ndarray,
+    boundary: np.ndarray,
+    gap: np.ndarray,
+    closed_gap_mean: np.ndarray,
+    radio_range: float,
+    close_range: float,
+    close_weight: float,
+) -> np.ndarray:
+    """(B,) robots/m^2, the weighted neighbour count over the observable area A_r (m^2): the
+    disc of radio range with the widest exterior sector set to an average closed one."""
+    weight = np.empty(distance.shape[0])
+    raw = np.empty(start.shape[0])
+    for r in range(start.shape[0]):
+        first, n = start[r], count[r]
+        for e in range(first, first + n):
+            weight[e] = close_weight if distance[e] < close_range else 1.0
+        opening, filler = 0.0, 0.0
+        if boundary[r]:
+            opening = min(gap[r], 2 * np.pi)
+            filler = 0.0 if math.isnan(closed_gap_mean[r]) else closed_gap_mean[r]
+        area = 0.5 * radio_range**2 * max(2 * np.pi - opening + filler, 1e-6)
+        raw[r] = segment_sum(weight, first, n) / area
+    return raw
 
 
 def averaged_density(view: LocalView, nb: Neighbourhood, raw: np.ndarray) -> np.ndarray:
     """(B,) robots/m^2, own estimate averaged with the neighbours' own estimates."""
-    return (raw + nb.sum(view.heard.density_raw)) / (1.0 + nb.count)
+    table, rows = view.heard.table_rows()
+    return averaged_kernel(nb.start, nb.count, table.density_raw, rows, raw)
+
+
+@kernel
+def averaged_kernel(
+    start: np.ndarray, count: np.ndarray, heard_raw: np.ndarray, rows: np.ndarray, raw: np.ndarray
+) -> np.ndarray:
+    """(B,) (rho_raw(r) + sum_n rho_raw(n)) / (1 + |N_r|)."""
+    heard = np.empty(rows.shape[0])
+    averaged = np.empty(start.shape[0])
+    for r in range(start.shape[0]):
+        first, n = start[r], count[r]
+        for e in range(first, first + n):
+            heard[e] = heard_raw[rows[e]]
+        averaged[r] = (raw[r] + segment_sum(heard, first, n)) / (1.0 + n)
+    return averaged
 
 
 def density_force(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> np.ndarray:
     """(B, 2): toward neighbours sparser than rho*, away from denser ones (m * (1/m^2)^2)."""
-    diff = view.heard.density - p.density_target
-    length = np.where(diff <= 0, nb.distance, p.radio_range - nb.distance)
-    magnitude = -diff * np.abs(diff) * length
-    toward_x, toward_y = nb.direction_xy
-    return np.column_stack((nb.sum(magnitude * toward_x), nb.sum(magnitude * toward_y)))
+    table, rows = view.heard.table_rows()
+    return density_kernel(
+        nb.start,
+        nb.count,
+        nb.x,
+        nb.y,
+        nb.distance,
+        table.density,
+        rows,
+        p.density_target,
+        p.radio_range,
+    )
+
+
+@kernel
+def density_kernel(
+    start: np.ndarray,
+    count: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    distance: np.ndarray,
+    heard_density: np.ndarray,
+    rows: np.ndarray,
+    target: float,
+    radio_range: float,
+) -> np.ndarray:
+    """(B, 2) -sum_n pbar_r(n) phi(rho(n) - rho*), the neighbours' averaged densities heard."""
+    push_x, push_y = np.empty(x.shape[0]), np.empty(x.shape[0])
+    force = np.empty((start.shape[0], 2))
+    for r in range(start.shape[0]):
+        first, n = start[r], count[r]
+        for e in range(first, first + n):
+            diff = heard_density[rows[e]] - target
+            length = distance[e] if diff <= 0 else radio_range - distance[e]
+            magnitude = -diff * abs(diff) * length
+            push_x[e] = magnitude * unit_component(x[e], distance[e])
+            push_y[e] = magnitude * unit_component(y[e], distance[e])
+        force[r, 0] = segment_sum(push_x, first, n)
+        force[r, 1] = segment_sum(push_y, first, n)
+    return force

@@ -18,65 +18,115 @@ nearly linear over the range and the lattice keeps its spacing d.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood, turned
+from swarm_robot.neighbourhood import Neighbourhood, kernel, segment_sum
 from swarm_robot.params import ControllerParams
 
 
-def sigma_norm(z: np.ndarray, eps: float) -> np.ndarray:
-    """||z||_s for distances z (...) in m."""
-    return (np.sqrt(1.0 + eps * z * z) - 1.0) / eps
+@kernel
+def sigma_norm(z: float, eps: float) -> float:
+    """||z||_s for a distance z in m."""
+    return (math.sqrt(1.0 + eps * z * z) - 1.0) / eps
 
 
-def bump(z: np.ndarray, h: float) -> np.ndarray:
+@kernel
+def bump(z: float, h: float) -> float:
     """rho_h(z)."""
-    inside = 0.5 * (1.0 + np.cos(np.pi * (z - h) / (1.0 - h)))
-    return np.where(z < h, 1.0, np.where(z <= 1.0, inside, 0.0))
+    if z < h:
+        return 1.0
+    if z <= 1.0:
+        return 0.5 * (1.0 + math.cos(np.pi * (z - h) / (1.0 - h)))
+    return 0.0
 
 
-def action(z: np.ndarray, a: float, b: float) -> np.ndarray:
+@kernel
+def action(z: float, a: float, b: float) -> float:
     """phi(z): attraction for z > 0, repulsion for z < 0, phi(0) = 0."""
-    c = abs(a - b) / np.sqrt(4.0 * a * b)
-    shifted = z + c
-    return 0.5 * ((a + b) * shifted / np.sqrt(1.0 + shifted * shifted) + (a - b))
-
-
-def lattice_force(
-    nb: Neighbourhood, p: ControllerParams, z: np.ndarray, adjacency: np.ndarray
-) -> np.ndarray:
-    """(B, 2) sum_j phi_a(||q_ij||_s) n_ij: attraction beyond d, repulsion below it.
-
-    z: (E,) ||q_ij||_s, adjacency: (E,) rho_h(z / r_a), as `flocking_force` computes them."""
-    unit = p.flock_unit
-    d_a = sigma_norm(np.asarray(p.flock_distance / unit), p.flock_eps)
-    magnitude = adjacency * action(z - d_a, p.flock_a, p.flock_b)
-    scale = np.sqrt(1.0 + p.flock_eps * (nb.distance / unit) ** 2)
-    return np.column_stack(
-        (nb.sum(magnitude * (nb.x / unit / scale)), nb.sum(magnitude * (nb.y / unit / scale)))
-    )
-
-
-def consensus_force(view: LocalView, nb: Neighbourhood, adjacency: np.ndarray) -> np.ndarray:
-    """(B, 2) mean_j a_ij (p_j - p_i), velocities in the receiver's frame (m/s)."""
-    heard = view.heard.velocity
-    theirs_x, theirs_y = turned(heard[:, 0], heard[:, 1], nb.turn_cos, nb.turn_sin)
-    mine = nb.spread(view.velocity)
-    count = np.maximum(nb.count, 1)
-    return np.column_stack(
-        (
-            nb.sum(adjacency * (theirs_x - mine[:, 0])) / count,
-            nb.sum(adjacency * (theirs_y - mine[:, 1])) / count,
-        )
-    )
+    shifted = z + abs(a - b) / math.sqrt(4.0 * a * b)
+    return 0.5 * ((a + b) * shifted / math.sqrt(1.0 + shifted * shifted) + (a - b))
 
 
 def flocking_force(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> np.ndarray:
     """(B, 2) the weighted Olfati-Saber control u_i."""
-    r_a = sigma_norm(np.asarray(p.radio_range / p.flock_unit), p.flock_eps)
-    z = sigma_norm(nb.distance / p.flock_unit, p.flock_eps)
-    adjacency = bump(z / r_a, p.flock_h)
-    return p.weight_flocking * lattice_force(nb, p, z, adjacency) + (
-        p.weight_consensus * consensus_force(view, nb, adjacency)
+    table, rows = view.heard.table_rows()
+    return flocking_kernel(
+        nb.start,
+        nb.count,
+        nb.x,
+        nb.y,
+        nb.distance,
+        nb.turn_cos,
+        nb.turn_sin,
+        table.velocity,
+        rows,
+        view.velocity,
+        p.flock_unit,
+        p.flock_eps,
+        p.radio_range,
+        p.flock_distance,
+        p.flock_h,
+        p.flock_a,
+        p.flock_b,
+        p.weight_flocking,
+        p.weight_consensus,
     )
+
+
+@kernel
+def flocking_kernel(
+    start: np.ndarray,
+    count: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    distance: np.ndarray,
+    turn_cos: np.ndarray,
+    turn_sin: np.ndarray,
+    heard_velocity: np.ndarray,
+    rows: np.ndarray,
+    velocity: np.ndarray,
+    unit: float,
+    eps: float,
+    radio_range: float,
+    lattice_distance: float,
+    h: float,
+    a: float,
+    b: float,
+    weight_lattice: float,
+    weight_consensus: float,
+) -> np.ndarray:
+    """(B, 2) weight_lattice * sum_j phi_a(||q_ij||_s) n_ij + weight_consensus *
+    mean_j a_ij (p_j - p_i), lengths in units of `unit` m, velocities in m/s (p_j turned
+    into the receiver's frame)."""
+    r_a = sigma_norm(radio_range / unit, eps)
+    d_a = sigma_norm(lattice_distance / unit, eps)
+    links = x.shape[0]
+    lattice_x, lattice_y = np.empty(links), np.empty(links)
+    match_x, match_y = np.empty(links), np.empty(links)
+    force = np.empty((start.shape[0], 2))
+    for r in range(start.shape[0]):
+        first, n = start[r], count[r]
+        for e in range(first, first + n):
+            z = sigma_norm(distance[e] / unit, eps)
+            adjacency = bump(z / r_a, h)
+            magnitude = adjacency * action(z - d_a, a, b)
+            scaled = distance[e] / unit
+            scale = math.sqrt(1.0 + eps * (scaled * scaled))
+            lattice_x[e] = magnitude * (x[e] / unit / scale)
+            lattice_y[e] = magnitude * (y[e] / unit / scale)
+            heard_x, heard_y = heard_velocity[rows[e], 0], heard_velocity[rows[e], 1]
+            theirs_x = turn_cos[e] * heard_x - turn_sin[e] * heard_y
+            theirs_y = turn_sin[e] * heard_x + turn_cos[e] * heard_y
+            match_x[e] = adjacency * (theirs_x - velocity[r, 0])
+            match_y[e] = adjacency * (theirs_y - velocity[r, 1])
+        neighbours = max(n, 1)
+        force[r, 0] = weight_lattice * segment_sum(lattice_x, first, n) + weight_consensus * (
+            segment_sum(match_x, first, n) / neighbours
+        )
+        force[r, 1] = weight_lattice * segment_sum(lattice_y, first, n) + weight_consensus * (
+            segment_sum(match_y, first, n) / neighbours
+        )
+    return force

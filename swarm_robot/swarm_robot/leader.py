@@ -15,19 +15,20 @@ help_decay per hop down the tree and pulls robots along u_l.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_robot.local_view import HOPS_UNKNOWN, LocalView, at_each
-from swarm_robot.neighbourhood import Neighbourhood, turned
+from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
+from swarm_robot.neighbourhood import Neighbourhood, kernel, precedes, unit_component
 from swarm_robot.params import ControllerParams
 
 
 @dataclass
 class LeaderState:
-    """Leader-major, one row per leader l: hops (L, B) int32; velocity, direction (2, L, B),
-    their x and y in the own frame; help (L, B). `public` gives the Broadcast layout."""
+    """In the Broadcast layout, one column per leader l: hops (B, L) int32; velocity,
+    direction (B, L, 2) in the own frame; help (B, L)."""
 
     hops: np.ndarray
     velocity: np.ndarray
@@ -35,76 +36,170 @@ class LeaderState:
     help: np.ndarray
 
     def public(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(leader_hops (B, L), leader_velocity (B, L, 2), leader_direction (B, L, 2),
-        help (B, L)), as broadcast."""
-        return (
-            np.ascontiguousarray(self.hops.T),
-            np.ascontiguousarray(self.velocity.transpose(2, 1, 0)),
-            np.ascontiguousarray(self.direction.transpose(2, 1, 0)),
-            np.ascontiguousarray(self.help.T),
-        )
-
-
-def hop_tree(
-    view: LocalView, nb: Neighbourhood, p: ControllerParams
-) -> tuple[np.ndarray, np.ndarray]:
-    """(L, B) hop counts and (L, B) predecessor link (-1 for leaders and unreached robots)."""
-    heard = np.ascontiguousarray(view.heard.leader_hops.T)  # (L, E): one row per leader
-    limit = min(p.max_hops, HOPS_UNKNOWN)
-    pred, best = nb.lowest(heard, heard < limit, limit)
-    hops = np.where(pred >= 0, best.astype(np.int64) + 1, HOPS_UNKNOWN)
-    hops = np.where(hops > p.max_hops, HOPS_UNKNOWN, hops)
-    robot = np.nonzero(view.leader >= 0)[0]
-    hops[view.leader[robot], robot] = 0
-    pred[view.leader[robot], robot] = -1
-    return hops.astype(np.int32), pred
+        """(leader_hops, leader_velocity, leader_direction, help), as broadcast."""
+        return self.hops, self.velocity, self.direction, self.help
 
 
 def propagate(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> LeaderState:
     """The three public variables per leader, and the help signal."""
-    hops, pred = hop_tree(view, nb, p)
-    c, s, *toward = at_each((nb.turn_cos, nb.turn_sin, *nb.direction_xy), pred, (1, 0, 0, 0))
-    toward = np.stack(toward)
-    theirs, said, their_hops, their_help = view.heard.at(
-        ("leader_velocity", "leader_direction", "leader_hops", "help"),
-        pred,
-        (0, 0, -1, 0),
-        np.arange(hops.shape[0])[:, None],
+    table, rows = view.heard.table_rows()
+    return LeaderState(
+        *propagate_kernel(
+            nb.start,
+            nb.count,
+            nb.x,
+            nb.y,
+            nb.distance,
+            nb.turn_cos,
+            nb.turn_sin,
+            view.neighbour_id,
+            table.leader_hops,
+            table.leader_velocity,
+            table.leader_direction,
+            table.help,
+            rows,
+            view.leader,
+            view.velocity,
+            p.max_hops,
+            p.direction_merge,
+            p.help_decay,
+            p.help_neighbours,
+        )
     )
-    velocity = np.stack(turned(theirs[..., 0], theirs[..., 1], c, s))
-    m = p.direction_merge
-    merged = (1 - m) * toward + m * np.stack(turned(said[..., 0], said[..., 1], c, s))
-    norm = np.sqrt(merged[0] * merged[0] + merged[1] * merged[1])
-    merged = np.divide(merged, norm, out=np.zeros_like(merged), where=norm > 0)
-    direction = np.where(their_hops == 0, toward, merged)
-    help_signal = p.help_decay * their_help
 
-    robot = np.nonzero(view.leader >= 0)[0]
-    own = view.leader[robot]
-    velocity[:, own, robot] = view.velocity[robot].T
-    direction[:, own, robot] = 0.0
-    help_signal[own, robot] = np.maximum(p.help_neighbours - nb.count[robot], 0)
-    return LeaderState(hops, velocity, direction, help_signal)
+
+@kernel
+def propagate_kernel(
+    start: np.ndarray,
+    count: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    distance: np.ndarray,
+    turn_cos: np.ndarray,
+    turn_sin: np.ndarray,
+    neighbour_id: np.ndarray,
+    heard_hops: np.ndarray,
+    heard_velocity: np.ndarray,
+    heard_direction: np.ndarray,
+    heard_help: np.ndarray,
+    rows: np.ndarray,
+    leader: np.ndarray,
+    velocity: np.ndarray,
+    max_hops: int,
+    merge: float,
+    decay: float,
+    help_neighbours: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(hops (B, L) int32, velocity (B, L, 2), direction (B, L, 2), help (B, L)): per robot
+    and leader, the minimum-hop predecessor (heard hops below min(max_hops, unknown), the
+    smaller id on ties) and what it passes down, turned into the own frame."""
+    robots, leaders = start.shape[0], heard_hops.shape[1]
+    limit = min(max_hops, HOPS_UNKNOWN)
+    hops = np.full((robots, leaders), HOPS_UNKNOWN, np.int32)
+    out_velocity = np.zeros((robots, leaders, 2))
+    out_direction = np.zeros((robots, leaders, 2))
+    out_help = np.zeros((robots, leaders))
+    for r in range(robots):
+        first, n = start[r], count[r]
+        for lead in range(leaders):
+            pred, best, best_id = -1, 0, -1
+            for e in range(first, first + n):
+                heard = int(heard_hops[rows[e], lead])
+                if heard < limit and precedes(heard, neighbour_id[e], best, best_id):
+                    pred, best, best_id = e, heard, neighbour_id[e]
+            if leader[r] == lead:
+                hops[r, lead] = 0
+                out_velocity[r, lead, 0], out_velocity[r, lead, 1] = velocity[r, 0], velocity[r, 1]
+                out_help[r, lead] = max(help_neighbours - n, 0)
+                continue
+            if pred < 0:
+                continue
+            if best + 1 <= max_hops:
+                hops[r, lead] = best + 1
+            c, s, row = turn_cos[pred], turn_sin[pred], rows[pred]
+            their_x, their_y = heard_velocity[row, lead, 0], heard_velocity[row, lead, 1]
+            out_velocity[r, lead, 0] = c * their_x - s * their_y
+            out_velocity[r, lead, 1] = s * their_x + c * their_y
+            toward_x = unit_component(x[pred], distance[pred])
+            toward_y = unit_component(y[pred], distance[pred])
+            if heard_hops[row, lead] == 0:
+                out_direction[r, lead, 0], out_direction[r, lead, 1] = toward_x, toward_y
+            else:
+                said_x, said_y = heard_direction[row, lead, 0], heard_direction[row, lead, 1]
+                merged_x = (1 - merge) * toward_x + merge * (c * said_x - s * said_y)
+                merged_y = (1 - merge) * toward_y + merge * (s * said_x + c * said_y)
+                norm = math.sqrt(merged_x * merged_x + merged_y * merged_y)
+                if norm > 0:
+                    out_direction[r, lead, 0] = merged_x / norm
+                    out_direction[r, lead, 1] = merged_y / norm
+            out_help[r, lead] = decay * heard_help[row, lead]
+    return hops, out_velocity, out_direction, out_help
 
 
 def combination_weights(hops: np.ndarray, p: ControllerParams) -> np.ndarray:
     """(B, L) d_l^-k / sum_l' d_l'^-k over the leaders a robot knows (zero for the rest)."""
-    known = (hops > 0) & (hops < HOPS_UNKNOWN)
-    inverse = np.where(known, np.maximum(hops, 1).astype(float) ** -p.leader_exponent, 0.0)
-    total = inverse.sum(axis=1, keepdims=True)
-    return np.divide(inverse, total, out=np.zeros_like(inverse), where=total > 0)
+    return combination_kernel(hops, p.leader_exponent)
+
+
+@kernel
+def combination_kernel(hops: np.ndarray, exponent: float) -> np.ndarray:
+    """(B, L) the combination weights of the hop counts (B, L), summed leader by leader."""
+    weight = np.zeros(hops.shape)
+    for r in range(hops.shape[0]):
+        total = 0.0
+        for lead in range(hops.shape[1]):
+            if 0 < hops[r, lead] < HOPS_UNKNOWN:
+                hop = float(hops[r, lead])
+                weight[r, lead] = 1.0 / hop if exponent == 1.0 else hop**-exponent
+                total += weight[r, lead]
+        if total > 0:
+            for lead in range(hops.shape[1]):
+                weight[r, lead] /= total
+    return weight
 
 
 def leader_force(state: LeaderState, p: ControllerParams) -> np.ndarray:
     """(B, 2) m/s, sum_l c_l(r) weight_l(r) (summed leader by leader)."""
-    pursuit = np.clip(state.hops / p.pursuit_hops, 0.0, 1.0)
-    vx, vy = state.velocity
-    gain = pursuit * np.sqrt(vx * vx + vy * vy)
-    c = (1 - pursuit) * state.velocity + gain * state.direction
-    weight = combination_weights(np.ascontiguousarray(state.hops.T), p)
-    return (np.ascontiguousarray(weight.T) * c).sum(axis=1).T
+    return leader_kernel(
+        state.hops,
+        state.velocity,
+        state.direction,
+        combination_kernel(state.hops, p.leader_exponent),
+        p.pursuit_hops,
+    )
+
+
+@kernel
+def leader_kernel(
+    hops: np.ndarray,
+    velocity: np.ndarray,
+    direction: np.ndarray,
+    weight: np.ndarray,
+    pursuit_hops: float,
+) -> np.ndarray:
+    """(B, 2) m/s, sum_l weight_l ((1 - w) v_l + w |v_l| u_l), w = min(d_l / pursuit_hops, 1)."""
+    force = np.zeros((hops.shape[0], 2))
+    for r in range(hops.shape[0]):
+        for lead in range(hops.shape[1]):
+            pursuit = min(max(hops[r, lead] / pursuit_hops, 0.0), 1.0)
+            vx, vy = velocity[r, lead, 0], velocity[r, lead, 1]
+            gain = pursuit * math.sqrt(vx * vx + vy * vy)
+            force[r, 0] += weight[r, lead] * ((1 - pursuit) * vx + gain * direction[r, lead, 0])
+            force[r, 1] += weight[r, lead] * ((1 - pursuit) * vy + gain * direction[r, lead, 1])
+    return force
+
+
+@kernel
+def help_kernel(help_signal: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """(B, 2) sum_l help_l u_l, summed leader by leader."""
+    force = np.zeros((help_signal.shape[0], 2))
+    for r in range(help_signal.shape[0]):
+        for lead in range(help_signal.shape[1]):
+            force[r, 0] += help_signal[r, lead] * direction[r, lead, 0]
+            force[r, 1] += help_signal[r, lead] * direction[r, lead, 1]
+    return force
 
 
 def help_force(state: LeaderState) -> np.ndarray:
     """(B, 2) sum_l help_l u_l: toward leaders that have too few neighbours."""
-    return (state.help * state.direction).sum(axis=1).T
+    return help_kernel(state.help, state.direction)

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
+from numba import njit
 
 HOPS_UNKNOWN = int(np.iinfo(np.int32).max)
 """Hop count of a robot that has not heard of the leader or boundary (also on the wire)."""
@@ -58,6 +59,24 @@ def at_each(
     for values, fill in zip(picked, fills, strict=True):
         values[missing] = fill
     return picked
+
+
+@njit(cache=True)
+def _finite_rows(values: np.ndarray, ok: np.ndarray) -> None:
+    """ok[i] &= the sum of row i of the floats `values` (n, k) is finite."""
+    for i in range(values.shape[0]):
+        total = 0.0
+        for j in range(values.shape[1]):
+            total += values[i, j]
+        ok[i] &= np.isfinite(total)
+
+
+@njit(cache=True)
+def _nonnegative_rows(values: np.ndarray, ok: np.ndarray) -> None:
+    """ok[i] &= no entry of row i of the integers `values` (n, k) is negative."""
+    for i in range(values.shape[0]):
+        for j in range(values.shape[1]):
+            ok[i] &= values[i, j] >= 0
 
 
 @dataclass
@@ -155,16 +174,20 @@ class Broadcast:
         ok = np.ones(len(self), bool)
         for f in fields(self):
             value = getattr(self, f.name)
-            if value.ndim > 1 and value.dtype.kind == "f":
-                value = value.reshape(len(self), math.prod(value.shape[1:])).sum(axis=1)
+            rows = value.reshape(len(self), math.prod(value.shape[1:]))
             if value.dtype.kind == "f":
-                ok &= np.isfinite(value)
+                _finite_rows(rows, ok)
             elif value.dtype.kind == "i":
-                ok &= (value >= 0) if value.ndim == 1 else (value >= 0).all(axis=1)
+                _nonnegative_rows(rows, ok)
         return ok
 
     def copy(self) -> Broadcast:
         return Broadcast(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+    def table_rows(self) -> tuple[Broadcast, np.ndarray]:
+        """(table, rows): row e of these broadcasts is row rows[e] of table (here itself).
+        Kernels read heard fields as table.field[rows[e]] without a per-link copy."""
+        return self, np.arange(len(self))
 
 
 class Heard(Broadcast):
@@ -211,6 +234,9 @@ class Heard(Broadcast):
 
     def valid_rows(self) -> np.ndarray:
         return self.table.valid_rows()[self.rows]
+
+    def table_rows(self) -> tuple[Broadcast, np.ndarray]:
+        return self.table, self.rows
 
 
 _FIELDS = frozenset(f.name for f in fields(Broadcast))

@@ -1,51 +1,149 @@
-"""Per-tick geometry of a batch of local views, shared by every mechanism.
+"""Per-tick geometry of a batch of local views, shared by every mechanism, and the building
+blocks of the compiled kernels.
 
 All quantities are in each receiving robot's body frame. Links are grouped by receiving robot
-(`LocalView.edge_robot` is ascending), so per-robot reductions are segment reductions:
-sum_{e : edge_robot[e] = b} x_e and friends. Everything derived from a link alone (distance,
-direction, bearing, cos and sin of the relative heading) is computed once per tick and shared.
-Each robot's result depends on its own links only, never on the rest of the batch.
+(`LocalView.edge_robot` is ascending): robot b owns the segment of links
+start[b] .. start[b] + count[b] - 1, and a kernel loops per robot over its own segment, so
+each robot's result depends on its own links only, never on the rest of the batch.
+Everything derived from a link alone (distance, bearing, cos and sin of the relative heading)
+is computed once per tick and shared.
 
-Per-link arrays are kept one-dimensional where the work is (x and y apart, one row per leader),
-and rows are gathered with np.take: numpy is several times slower on (E, 2) fancy indexing
-and on broadcasting (E, 1) against (E, L).
+Per-robot sums are `segment_sum`: the exact order of numpy's np.add.reduceat (the first link,
+plus the pairwise sum of the rest), so the compiled rules give the same bits as the numpy
+rules they replace. The bearing is numpy's arctan2, which on AVX-512 machines differs from
+libm's atan2 (the one a kernel would call) in the last bit for some angles.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from swarm_robot.local_view import LocalView
 
-_BEARING_STRIDE = 8.0
-"""Key spacing between robots when sorting by (robot, bearing): more than 2 pi, rad."""
+kernel = njit(cache=True, error_model="numpy")
+"""The decorator of every compiled rule: compiled once and cached next to the source
+(__pycache__), with numpy's semantics for a division by zero (inf or nan, no exception).
+With NUMBA_DISABLE_JIT=1 the decorated functions run as plain Python."""
+
+_PAIRWISE_BLOCK = 128
+"""numpy's PW_BLOCKSIZE: pairwise summation splits runs longer than this."""
 
 
-def length(vectors: np.ndarray) -> np.ndarray:
-    """|v| for (..., 2) vectors (the same numbers as np.linalg.norm along the last axis)."""
-    x, y = vectors[..., 0], vectors[..., 1]
-    return np.sqrt(x * x + y * y)
+@kernel
+def pairwise_sum(values: np.ndarray, first: int, n: int) -> float:
+    """sum(values[first : first + n]) in the order of numpy's pairwise summation."""
+    if n < 8:
+        total = 0.0
+        for i in range(first, first + n):
+            total += values[i]
+        return total
+    if n <= _PAIRWISE_BLOCK:
+        r0, r1, r2, r3 = values[first], values[first + 1], values[first + 2], values[first + 3]
+        r4, r5, r6, r7 = values[first + 4], values[first + 5], values[first + 6], values[first + 7]
+        i = 8
+        while i < n - n % 8:
+            k = first + i
+            r0 += values[k]
+            r1 += values[k + 1]
+            r2 += values[k + 2]
+            r3 += values[k + 3]
+            r4 += values[k + 4]
+            r5 += values[k + 5]
+            r6 += values[k + 6]
+            r7 += values[k + 7]
+            i += 8
+        total = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+        while i < n:
+            total += values[first + i]
+            i += 1
+        return total
+    half = n // 2
+    half -= half % 8
+    return pairwise_sum(values, first, half) + pairwise_sum(values, first + half, n - half)
 
 
-def turned(
-    x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(x', y') = R (x, y), R the rotation with cosine `c` and sine `s`: rel_heading turns a
-    vector from the sender's frame into the receiver's."""
-    return c * x - s * y, s * x + c * y
+@kernel
+def segment_sum(values: np.ndarray, first: int, n: int) -> float:
+    """sum(values[first : first + n]) exactly as np.add.reduceat sums a segment; 0 if n = 0."""
+    if n == 0:
+        return 0.0
+    return values[first] + pairwise_sum(values, first + 1, n - 1)
 
 
-def wrap_turn(angle: np.ndarray) -> np.ndarray:
-    """angle mod 2 pi for angles in [-2 pi, 2 pi] (the same numbers as np.mod)."""
-    return angle + np.where(angle < 0, 2 * np.pi, np.where(angle >= 2 * np.pi, -2 * np.pi, 0.0))
+@kernel
+def unit_component(component: float, distance: float) -> float:
+    """component / distance, 0 for a neighbour at distance 0 (a unit vector's component)."""
+    return component / distance if distance > 0 else 0.0
+
+
+@kernel
+def segments(edge_robot: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarray]:
+    """((B,) first link, (B,) number of links) of each robot, from ascending `edge_robot`."""
+    count = np.zeros(robots, np.int64)
+    for e in range(edge_robot.shape[0]):
+        count[edge_robot[e]] += 1
+    start = np.zeros(robots, np.int64)
+    for b in range(1, robots):
+        start[b] = start[b - 1] + count[b - 1]
+    return start, count
+
+
+@kernel
+def link_geometry(
+    rel_pos: np.ndarray, rel_heading: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(x, y, |q|, cos(rel_heading), sin(rel_heading)), each (E,), of the links."""
+    links = rel_pos.shape[0]
+    x, y, distance = np.empty(links), np.empty(links), np.empty(links)
+    turn_cos, turn_sin = np.empty(links), np.empty(links)
+    for e in range(links):
+        x[e], y[e] = rel_pos[e, 0], rel_pos[e, 1]
+        distance[e] = math.sqrt(x[e] * x[e] + y[e] * y[e])
+        turn_cos[e], turn_sin[e] = math.cos(rel_heading[e]), math.sin(rel_heading[e])
+    return x, y, distance, turn_cos, turn_sin
+
+
+@kernel
+def next_by_bearing(bearing: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """(E,) for each link, the robot's next link counter-clockwise (itself if alone).
+
+    Each robot's links are insertion-sorted by bearing, nan last; a stable sort, so equal
+    bearings keep the order of their links.
+    """
+    following = np.empty(bearing.shape[0], np.int64)
+    order = np.empty(bearing.shape[0], np.int64)
+    key = np.empty(bearing.shape[0])
+    for b in range(start.shape[0]):
+        first, n = start[b], count[b]
+        for link in range(first, first + n):
+            angle = np.inf if math.isnan(bearing[link]) else bearing[link]
+            j = link
+            while j > first and angle < key[j - 1]:
+                key[j], order[j] = key[j - 1], order[j - 1]
+                j -= 1
+            key[j], order[j] = angle, link
+        for k in range(n - 1):
+            following[order[first + k]] = order[first + k + 1]
+        if n:
+            following[order[first + n - 1]] = order[first]
+    return following
+
+
+@kernel
+def precedes(key: int, neighbour: int, best_key: int, best_neighbour: int) -> bool:
+    """(key, neighbour id) is lexicographically below the best so far (best_neighbour -1:
+    none yet). The tie-break of every minimum-hop choice: the smaller neighbour id."""
+    return best_neighbour < 0 or key < best_key or (key == best_key and neighbour < best_neighbour)
 
 
 @dataclass
 class Neighbourhood:
-    """Derived link geometry of one view: distances, bearings, segments and link pairs."""
+    """Derived link geometry of one view: distances, bearings, segments, bearing order."""
 
     view: LocalView
 
@@ -54,34 +152,34 @@ class Neighbourhood:
         return self.view.robots
 
     @cached_property
+    def _geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        return link_geometry(self.view.rel_pos, self.view.rel_heading)
+
+    @property
     def x(self) -> np.ndarray:
         """(E,) m, forward offset of each neighbour."""
-        return np.ascontiguousarray(self.view.rel_pos[:, 0])
+        return self._geometry[0]
 
-    @cached_property
+    @property
     def y(self) -> np.ndarray:
         """(E,) m, leftward offset of each neighbour."""
-        return np.ascontiguousarray(self.view.rel_pos[:, 1])
+        return self._geometry[1]
 
-    @cached_property
+    @property
     def distance(self) -> np.ndarray:
         """(E,) m, |q_j - q_i|."""
-        return np.sqrt(self.x * self.x + self.y * self.y)
+        return self._geometry[2]
 
-    @cached_property
-    def direction_xy(self) -> tuple[np.ndarray, np.ndarray]:
-        """((E,), (E,)) the components of the unit vectors toward each neighbour."""
-        d = self.distance
-        near = d > 0
-        return (
-            np.divide(self.x, d, out=np.zeros_like(d), where=near),
-            np.divide(self.y, d, out=np.zeros_like(d), where=near),
-        )
+    @property
+    def turn_cos(self) -> np.ndarray:
+        """(E,) cos(rel_heading): rel_heading turns a vector from the sender's frame into the
+        receiver's, (x', y') = (c x - s y, s x + c y)."""
+        return self._geometry[3]
 
-    @cached_property
-    def direction(self) -> np.ndarray:
-        """(E, 2) unit vectors toward each neighbour."""
-        return np.column_stack(self.direction_xy)
+    @property
+    def turn_sin(self) -> np.ndarray:
+        """(E,) sin(rel_heading)."""
+        return self._geometry[4]
 
     @cached_property
     def bearing(self) -> np.ndarray:
@@ -90,134 +188,20 @@ class Neighbourhood:
         return angle + np.where(angle < 0, 2 * np.pi, 0.0)
 
     @cached_property
-    def turn_cos(self) -> np.ndarray:
-        """(E,) cos(rel_heading), for `turned`."""
-        return np.cos(self.view.rel_heading)
+    def _segments(self) -> tuple[np.ndarray, np.ndarray]:
+        return segments(self.view.edge_robot, self.robots)
 
-    @cached_property
-    def turn_sin(self) -> np.ndarray:
-        """(E,) sin(rel_heading)."""
-        return np.sin(self.view.rel_heading)
-
-    @cached_property
-    def count(self) -> np.ndarray:
-        """(B,) number of neighbours of each robot."""
-        return np.bincount(self.view.edge_robot, minlength=self.robots)
-
-    @cached_property
+    @property
     def start(self) -> np.ndarray:
         """(B,) index of each robot's first link."""
-        return np.cumsum(self.count) - self.count
+        return self._segments[0]
 
-    @cached_property
-    def _segments(self) -> tuple[np.ndarray | None, np.ndarray]:
-        """(robots with links, or None if all have some; their first links), for reduceat."""
-        has = self.count > 0
-        if has.all():
-            return None, self.start
-        return has, self.start[has]
-
-    def _reduce(
-        self, ufunc: np.ufunc, values: np.ndarray, empty: float | int, axis: int = 0
-    ) -> np.ndarray:
-        """Per-robot ufunc.reduce of link values along `axis` (length E) -> B there, `empty`
-        for robots without links."""
-        has, first = self._segments
-        if has is None and values.shape[axis]:
-            return ufunc.reduceat(values, first, axis=axis)
-        shape = list(values.shape)
-        shape[axis] = self.robots
-        out = np.full(shape, empty, dtype=values.dtype)
-        if values.shape[axis]:
-            np.moveaxis(out, axis, 0)[has] = np.moveaxis(
-                ufunc.reduceat(values, first, axis=axis), axis, 0
-            )
-        return out
-
-    def sum(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
-        """Per-robot sum of link values (E, ...) -> (B, ...), links along `axis`."""
-        return self._reduce(np.add, np.asarray(values, dtype=float), 0.0, axis)
-
-    def mean(self, values: np.ndarray) -> np.ndarray:
-        """Per-robot mean of link values (E, ...) -> (B, ...); zero for robots alone."""
-        total = self.sum(values)
-        count = np.maximum(self.count, 1).reshape(-1, *([1] * (values.ndim - 1)))
-        return total / count
-
-    def min(self, values: np.ndarray, empty: float | int, axis: int = 0) -> np.ndarray:
-        """Per-robot minimum of link values (E, ...) -> (B, ...); `empty` where none."""
-        return self._reduce(np.minimum, values, empty, axis)
-
-    def max(self, values: np.ndarray, empty: float | int, axis: int = 0) -> np.ndarray:
-        """Per-robot maximum of link values (E, ...) -> (B, ...); `empty` where none."""
-        return self._reduce(np.maximum, values, empty, axis)
-
-    def spread(self, values: np.ndarray, axis: int = 0) -> np.ndarray:
-        """Robot values (B along `axis`) -> E along `axis`: each link gets its robot's value."""
-        return values.take(self.view.edge_robot, axis=axis)
-
-    @cached_property
-    def _by_id(self) -> tuple[np.ndarray, np.ndarray | None]:
-        """(rank (E,) of each link's neighbour id among its robot's links, the links sorted by
-        robot then id, or None when they already are, as every view's producer makes them)."""
-        ids, robot = self.view.neighbour_id, self.view.edge_robot
-        slot = np.arange(self.view.links) - self.spread(self.start)
-        if ((ids[1:] > ids[:-1]) | (robot[1:] != robot[:-1])).all():
-            return slot, None
-        order = np.lexsort((ids, robot))
-        rank = np.empty_like(slot)
-        rank[order] = slot
-        return rank, order
-
-    def lowest(
-        self, primary: np.ndarray, mask: np.ndarray, bound: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Per robot (and row), the link with the smallest `primary` among `mask`, ties broken
-        by the smaller neighbour id (ids are unique per robot).
-
-        primary, mask: (E,) or (K, E), links along the last axis; primary: integers in
-        [0, bound) where mask. Returns (link, its primary), (B,) or (K, B); link = -1 (and the
-        primary undefined) where no link qualifies. One minimum over the key
-        primary * width + id rank gives both; int32 keys when they fit.
-        """
-        rank, order = self._by_id
-        width = max(int(self.count.max(initial=0)), 1)
-        dtype = np.int32 if bound * width <= np.iinfo(np.int32).max else np.int64
-        big = np.iinfo(dtype).max
-        key = primary.astype(dtype) * dtype(width)
-        key += rank.astype(dtype)
-        key[~mask] = big
-        best = self.min(key, big, axis=-1)
-        found = best < big
-        link = self.start + best % width
-        if order is not None:
-            link = order[np.where(found, link, 0)]
-        return np.where(found, link, -1), best // width
-
-    @cached_property
-    def by_bearing(self) -> np.ndarray:
-        """(E,) link indices sorted by receiving robot, then by bearing, then by link index.
-
-        Sorted by the float key robot * stride + bearing. Rounding is monotone, so the order is
-        exact unless two keys coincide (equal or nearly equal bearings) or a bearing is nan
-        (sorted last of all keys); then, rarely, by lexsort.
-        """
-        key = self.view.edge_robot * _BEARING_STRIDE + self.bearing
-        order = np.argsort(key)
-        ranked = key[order]
-        if np.isnan(ranked[-1:]).any() or (ranked[1:] == ranked[:-1]).any():
-            order = np.lexsort((self.bearing, self.view.edge_robot))
-        return order
+    @property
+    def count(self) -> np.ndarray:
+        """(B,) number of neighbours of each robot."""
+        return self._segments[1]
 
     @cached_property
     def next_by_bearing(self) -> np.ndarray:
         """(E,) for each link, the robot's next link counter-clockwise (itself if alone)."""
-        order = self.by_bearing
-        following = np.empty_like(order)
-        following[:-1] = order[1:]
-        has, first = self._segments
-        last = first + (self.count if has is None else self.count[has]) - 1
-        following[last] = order[first]
-        out = np.empty_like(order)
-        out[order] = following
-        return out
+        return next_by_bearing(self.bearing, self.start, self.count)

@@ -14,10 +14,12 @@ from odometry). Zero-mean noise in u_k shrinks by sqrt((1 - s) / (1 + s)); s = 0
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import turned
+from swarm_robot.neighbourhood import kernel
 from swarm_robot.params import ControllerParams
 
 
@@ -25,9 +27,20 @@ def smoothed(view: LocalView, command: np.ndarray, p: ControllerParams) -> np.nd
     """(B, 2) m/s, the commands `command` (B, 2) blended with each robot's last command."""
     if p.command_smoothing == 0.0:
         return command
-    turn = -view.omega / p.tick_rate
-    last_x, last_y = turned(
-        view.own.command[:, 0], view.own.command[:, 1], np.cos(turn), np.sin(turn)
+    return smoothing_kernel(
+        command, view.own.command, view.omega, float(p.tick_rate), p.command_smoothing
     )
-    last = np.column_stack((last_x, last_y))
-    return p.command_smoothing * last + (1.0 - p.command_smoothing) * command
+
+
+@kernel
+def smoothing_kernel(
+    command: np.ndarray, last: np.ndarray, omega: np.ndarray, tick_rate: float, share: float
+) -> np.ndarray:
+    """(B, 2) share * R(-omega / tick_rate) last + (1 - share) * command."""
+    out = np.empty(command.shape)
+    for r in range(command.shape[0]):
+        turn = -omega[r] / tick_rate
+        c, s = math.cos(turn), math.sin(turn)
+        out[r, 0] = share * (c * last[r, 0] - s * last[r, 1]) + (1.0 - share) * command[r, 0]
+        out[r, 1] = share * (s * last[r, 0] + c * last[r, 1]) + (1.0 - share) * command[r, 1]
+    return out

@@ -12,11 +12,22 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_robot.boundary import BoundaryState
-from swarm_robot.local_view import LocalView, at
+from swarm_robot.local_view import LocalView
+from swarm_robot.neighbourhood import kernel
 
 
 def tension_force(view: LocalView, state: BoundaryState) -> np.ndarray:
     """(B, 2) m, toward the midpoint of the two boundary neighbours (zero off the boundary)."""
-    has_pair = (state.left >= 0) & (state.right >= 0) & (state.left != state.right)
-    left, right = at(view.rel_pos, state.left), at(view.rel_pos, state.right)
-    return np.where(has_pair[:, None], 0.5 * (left + right), 0.0)
+    return tension_kernel(view.rel_pos, state.left, state.right)
+
+
+@kernel
+def tension_kernel(rel_pos: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """(B, 2) m, (q_left + q_right) / 2 for robots with two distinct boundary neighbours."""
+    force = np.zeros((left.shape[0], 2))
+    for b in range(left.shape[0]):
+        u, v = left[b], right[b]
+        if u >= 0 and v >= 0 and u != v:
+            force[b, 0] = 0.5 * (rel_pos[u, 0] + rel_pos[v, 0])
+            force[b, 1] = 0.5 * (rel_pos[u, 1] + rel_pos[v, 1])
+    return force

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_robot.local_view import HOPS_UNKNOWN, LocalView, at
-from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
+from swarm_robot.neighbourhood import Neighbourhood, kernel, precedes, unit_component
 from swarm_robot.params import ControllerParams
 
 
@@ -35,33 +35,100 @@ def thickness(
     view: LocalView, nb: Neighbourhood, reduced: np.ndarray, large: np.ndarray, p: ControllerParams
 ) -> ThicknessState:
     """b, t, h of every robot from the neighbours' previous values over the links `reduced`."""
-    heard = view.heard
-    b_n = heard.boundary_hops.astype(np.int64)
-    b_min = nb.min(
-        np.where(reduced & (b_n < HOPS_UNKNOWN), b_n, HOPS_UNKNOWN - 1), HOPS_UNKNOWN - 1
+    table, rows = view.heard.table_rows()
+    return ThicknessState(
+        *thickness_kernel(
+            nb.start,
+            nb.count,
+            view.neighbour_id,
+            reduced,
+            large,
+            table.boundary_hops,
+            table.thickness,
+            table.centre_hops,
+            rows,
+            view.own.thickness_ema,
+            p.thickness_lambda,
+            p.thickness_ema,
+        )
     )
-    b = np.where(large, 0, np.minimum(b_min + 1, HOPS_UNKNOWN))
-    b_known = np.where(b < HOPS_UNKNOWN, b, 0)
 
-    t_n = heard.thickness.astype(np.int64)
-    h_n = heard.centre_hops.astype(np.int64)
-    eligible = reduced & (t_n + p.thickness_lambda >= h_n)
-    t = np.maximum(b_known, nb.max(np.where(eligible, t_n, 0), 0))
 
-    same = reduced & (t_n == nb.spread(t))
-    pred, h_pred = nb.lowest(h_n, same, HOPS_UNKNOWN + 1)
-    centre = t == b_known
-    h = np.where(centre, 0, np.where(pred >= 0, h_pred + 1, t + p.thickness_lambda + 1))
-    pred = np.where(centre, -1, pred)
-
-    ema = p.thickness_ema * view.own.thickness_ema + (1 - p.thickness_ema) * t
-    return ThicknessState(b.astype(np.int32), t.astype(np.int32), h.astype(np.int32), ema, pred)
+@kernel
+def thickness_kernel(
+    start: np.ndarray,
+    count: np.ndarray,
+    neighbour_id: np.ndarray,
+    reduced: np.ndarray,
+    large: np.ndarray,
+    heard_boundary_hops: np.ndarray,
+    heard_thickness: np.ndarray,
+    heard_centre_hops: np.ndarray,
+    rows: np.ndarray,
+    own_ema: np.ndarray,
+    lam: int,
+    ema_factor: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(b, t, h (B,) int32, ema (B,), pred (B,) link or -1): the three formulas over the links
+    `reduced` (E,), pred the lowest-h neighbour of equal t (the smaller id on ties)."""
+    robots = start.shape[0]
+    b_out, t_out = np.empty(robots, np.int32), np.empty(robots, np.int32)
+    h_out, ema, pred_out = np.empty(robots, np.int32), np.empty(robots), np.empty(robots, np.int64)
+    for r in range(robots):
+        first, n = start[r], count[r]
+        b_min = HOPS_UNKNOWN - 1
+        for e in range(first, first + n):
+            b_n = int(heard_boundary_hops[rows[e]])
+            if reduced[e] and b_n < HOPS_UNKNOWN:
+                b_min = min(b_min, b_n)
+        b = 0 if large[r] else min(b_min + 1, HOPS_UNKNOWN)
+        b_known = b if b < HOPS_UNKNOWN else 0
+        t = b_known
+        for e in range(first, first + n):
+            t_n, h_n = int(heard_thickness[rows[e]]), int(heard_centre_hops[rows[e]])
+            if reduced[e] and t_n + lam >= h_n:
+                t = max(t, t_n)
+        pred, h_pred, pred_id = -1, 0, -1
+        for e in range(first, first + n):
+            h_n = int(heard_centre_hops[rows[e]])
+            same = reduced[e] and int(heard_thickness[rows[e]]) == t
+            if same and precedes(h_n, neighbour_id[e], h_pred, pred_id):
+                pred, h_pred, pred_id = e, h_n, neighbour_id[e]
+        if t == b_known:
+            h, pred = 0, -1
+        elif pred >= 0:
+            h = h_pred + 1
+        else:
+            h = t + lam + 1
+        b_out[r], t_out[r], h_out[r], pred_out[r] = b, t, h, pred
+        ema[r] = ema_factor * own_ema[r] + (1 - ema_factor) * t
+    return b_out, t_out, h_out, ema, pred_out
 
 
 def compression_force(
     view: LocalView, nb: Neighbourhood, state: ThicknessState, large: np.ndarray
 ) -> np.ndarray:
     """(B, 2) hops, ema(t) * unit(q_pred) for robots of large boundaries with t > 1."""
-    active = large & (state.thickness > 1) & (state.pred >= 0)
-    toward = at(nb.direction, state.pred)
-    return np.where(active[:, None], state.ema[:, None] * toward, 0.0)
+    return compression_kernel(
+        nb.x, nb.y, nb.distance, state.thickness, state.ema, state.pred, large
+    )
+
+
+@kernel
+def compression_kernel(
+    x: np.ndarray,
+    y: np.ndarray,
+    distance: np.ndarray,
+    thickness: np.ndarray,
+    ema: np.ndarray,
+    pred: np.ndarray,
+    large: np.ndarray,
+) -> np.ndarray:
+    """(B, 2) ema * unit(q_pred) where large, t > 1 and a predecessor exists; else zero."""
+    force = np.zeros((pred.shape[0], 2))
+    for r in range(pred.shape[0]):
+        e = pred[r]
+        if large[r] and thickness[r] > 1 and e >= 0:
+            force[r, 0] = ema[r] * unit_component(x[e], distance[e])
+            force[r, 1] = ema[r] * unit_component(y[e], distance[e])
+    return force

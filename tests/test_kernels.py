@@ -1,0 +1,85 @@
+"""The compiled rules: the same numbers as plain Python, and the building blocks they share.
+
+The rules are numba kernels; with NUMBA_DISABLE_JIT=1 the same source runs as plain Python.
+Both evaluate the same IEEE double operations in the same order (numba compiles without
+fastmath, so nothing is reassociated or fused) and call the same libm functions, so the
+commands and broadcasts must agree bit for bit, not merely to a tolerance.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from dataclasses import fields
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarm_eval.config import load_trial
+from swarm_eval.engine import Trial
+from swarm_robot.local_view import Broadcast
+from swarm_robot.neighbourhood import next_by_bearing, segment_sum, segments
+
+TICKS = 130
+"""Past the controller's 100 warm-up ticks, so that every force acts."""
+
+
+def record(out: Path, ticks: int = TICKS) -> None:
+    """Run 60 robots, strategy all, with failures and message loss, for `ticks` ticks and
+    save every tick's broadcast table (its `command` field is the command)."""
+    scenario, params = load_trial(
+        None, strategy="all", robots=60, leaders=3, seed=4, failure_rate=0.1, message_loss=0.1
+    )
+    trial = Trial(scenario, params)
+    tables: dict[str, list[np.ndarray]] = {f.name: [] for f in fields(Broadcast)}
+    for _ in range(ticks):
+        assert trial.step() is None, "the swarm disconnected; the test needs a longer run"
+        for name, values in tables.items():
+            values.append(getattr(trial.broadcasts, name).copy())
+    np.savez(out, **{name: np.stack(values) for name, values in tables.items()})
+
+
+def test_plain_python_and_compiled_rules_agree_bit_for_bit(tmp_path):
+    compiled, plain = tmp_path / "compiled.npz", tmp_path / "plain.npz"
+    record(compiled)
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+        f"import test_kernels; test_kernels.record(__import__('pathlib').Path({str(plain)!r}))"
+    )
+    subprocess.run([sys.executable, "-c", code], env=env, check=True, timeout=600)
+    a, b = np.load(compiled), np.load(plain)
+    assert np.abs(a["command"]).max() > 0.01, "the swarm must move for the test to mean much"
+    assert (a["leader_hops"] < np.iinfo(np.int32).max).any()
+    assert (a["thickness"] > 0).any() and (a["density"] > 0).any()
+    for name in a.files:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_segment_sum_is_numpys_reduceat_bit_for_bit(seed):
+    rng = np.random.default_rng(seed)
+    count = rng.integers(0, 300, 40)
+    count[:3] = (0, 1, 9)
+    values = rng.normal(size=count.sum()) * 10.0 ** rng.uniform(-8, 8, count.sum())
+    start = np.cumsum(count) - count
+    ours = np.array([segment_sum(values, s, n) for s, n in zip(start, count, strict=True)])
+    has = count > 0
+    theirs = np.zeros(count.size)
+    theirs[has] = np.add.reduceat(values, start[has])
+    np.testing.assert_array_equal(ours, theirs)
+    sequential = np.array([sum(values[s : s + n]) for s, n in zip(start, count, strict=True)])
+    assert (sequential != theirs).any(), "a plain loop sums in another order"
+
+
+def test_links_are_ordered_by_bearing_per_robot_ties_by_link_and_nan_last():
+    edge_robot = np.array([0, 0, 0, 0, 0, 1, 1, 2])
+    bearing = np.array([3.0, np.nan, 1.0, 3.0, 0.5, 2.0, 1.0, 4.0])
+    start, count = segments(edge_robot, 4)
+    np.testing.assert_array_equal(start, [0, 5, 7, 8])
+    np.testing.assert_array_equal(count, [5, 2, 1, 0])
+    following = next_by_bearing(bearing, start, count)
+    # robot 0 counter-clockwise: 4 (0.5), 2 (1.0), 0 (3.0), 3 (3.0), 1 (nan), back to 4
+    np.testing.assert_array_equal(following, [3, 4, 0, 1, 2, 6, 5, 7])
