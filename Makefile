@@ -1,5 +1,5 @@
 # Workspace of the swarm project. See README.md, "Setup details".
-#   make setup   venv + pinned deps + colcon build (idempotent, incremental)
+#   make setup   venv + pinned deps + colcon build + compiled kernels (idempotent, incremental)
 #   make test    setup, then the pytest suite in tests/
 #   make demo    setup, then a demo run
 #   make lint    ruff check .
@@ -17,6 +17,7 @@ REQUIREMENTS := requirements.txt
 REQ_STAMP := $(VENV)/.requirements.stamp
 FIX_STAMP := $(VENV)/.wheel-paths.stamp
 BUILD_STAMP := install/.colcon-build.stamp
+WARM_STAMP := install/.numba-cache.stamp
 ENV := source ./env.sh
 
 # Every top-level folder with a package.xml is a ROS package of this workspace.
@@ -36,7 +37,7 @@ DEMO_ARGS ?=
 
 .PHONY: setup test demo lint clean distclean
 
-setup: $(BUILD_STAMP)
+setup: $(WARM_STAMP)
 
 $(VENV_PY):
 	$(PYTHON) -m venv $(VENV)
@@ -54,6 +55,12 @@ $(FIX_STAMP): $(REQ_STAMP) tools/fix_ros_wheel_paths.py
 
 $(BUILD_STAMP): $(FIX_STAMP) $(PACKAGE_FILES) env.sh
 	$(ENV) && colcon build $(COLCON_ARGS)
+	touch $@
+
+# numba's cache of the controller's kernels (swarm_robot/swarm_robot/__pycache__): compiled
+# here once, so that no process (swarm-sim, a robots node) compiles at its start.
+$(WARM_STAMP): $(BUILD_STAMP) $(wildcard swarm_robot/swarm_robot/*.py) tools/warm_kernels.py
+	$(ENV) && python tools/warm_kernels.py
 	touch $@
 
 test: setup

@@ -41,6 +41,7 @@ class Decision:
 
 def step(view: LocalView, p: ControllerParams) -> Decision:
     """Every robot of the batch decides its motion and its public variables for this tick."""
+    view = view.compiled_layout()
     valid = view.heard.valid_rows()
     ignored = np.bincount(view.edge_robot[~valid], minlength=view.robots)
     if not valid.all():

@@ -236,7 +236,7 @@ class Heard(Broadcast):
         return self.table.valid_rows()[self.rows]
 
     def table_rows(self) -> tuple[Broadcast, np.ndarray]:
-        return self.table, self.rows
+        return self.table, np.ascontiguousarray(self.rows, np.int64)
 
 
 _FIELDS = frozenset(f.name for f in fields(Broadcast))
@@ -279,6 +279,14 @@ class LocalView:
     def links(self) -> int:
         return self.edge_robot.shape[0]
 
+    def compiled_layout(self) -> LocalView:
+        """The same view with int64 indices and float64 numbers, C-contiguous: the one layout
+        the kernels are compiled (and cached) for, whichever producer made the view. Arrays
+        already in it are kept, not copied."""
+        index = {name: np.ascontiguousarray(getattr(self, name), np.int64) for name in _INDICES}
+        number = {name: np.ascontiguousarray(getattr(self, name), np.float64) for name in _NUMBERS}
+        return replace(self, **index, **number)
+
     def only_links(self, keep: np.ndarray) -> LocalView:
         """The same view with only the links where `keep` (E,) is true."""
         return replace(
@@ -289,3 +297,7 @@ class LocalView:
             rel_heading=self.rel_heading[keep],
             heard=self.heard.take(keep),
         )
+
+
+_INDICES = ("leader", "edge_robot", "neighbour_id")
+_NUMBERS = ("velocity", "omega", "leader_command", "rel_pos", "rel_heading")

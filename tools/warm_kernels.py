@@ -1,0 +1,38 @@
+"""Compile the controller's kernels into numba's cache, so that no process compiles them.
+
+`make setup` runs it. The kernels are compiled for the argument types of the first call and
+cached in `__pycache__` next to their source (swarm_robot/swarm_robot, also behind colcon's
+--symlink-install); a changed source file is compiled again at its first use. One small
+headless trial gives views of the layout every producer delivers (`LocalView.compiled_layout`);
+each strategy then decides once past the warm-up, so that every kernel runs.
+
+Run: .venv/bin/python tools/warm_kernels.py
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+from swarm_eval.config import load_trial
+from swarm_eval.engine import Trial
+from swarm_robot import controller
+from swarm_robot.params import STRATEGIES, ControllerParams
+
+
+def main() -> None:
+    start = time.perf_counter()
+    scenario, params = load_trial(None, strategy="all", robots=30, leaders=2, message_loss=0.1)
+    trial = Trial(scenario, params)
+    for _ in range(3):
+        trial.step()
+    view = trial.medium.views(trial.world.sense(), trial.broadcasts, trial.tick)
+    late = replace(view, tick=params.warmup_ticks)
+    for strategy in STRATEGIES:
+        controller.step(late, ControllerParams.preset(strategy))
+    spent = time.perf_counter() - start
+    print(f"warm_kernels: the controller's kernels compiled or loaded in {spent:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
