@@ -13,7 +13,7 @@ broadcast. There is no other state: what a robot remembers is what it broadcast 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -53,17 +53,18 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
 
     edge = boundary.detect(view, nb, p)
     out.boundary, out.boundary_angle, out.large_boundary = edge.boundary, edge.angle, edge.large
-    inner = (~edge.boundary)[:, None]
-    force = flocking_force(view, nb, p) + p.weight_tension * tension_force(view, edge)
+    forces = Forces()
+    forces.group()
+    forces.add(flocking_force(view, nb, p), 1.0)
+    forces.add(tension_force(view, edge), p.weight_tension)
 
     if p.use_leader:
         lead = leader.propagate(view, nb, p)
         out.leader_hops, out.leader_velocity, out.leader_direction, out.help = lead.public()
         if not warm:
-            pull = p.weight_leader * leader.leader_force(
-                lead, p
-            ) + p.weight_help * leader.help_force(lead)
-            force += pull if p.leader_on_boundary else np.where(inner, pull, 0.0)
+            forces.group(inner_only=not p.leader_on_boundary)
+            forces.add(leader.leader_force(lead, p), p.weight_leader)
+            forces.add(leader.help_force(lead), p.weight_help)
 
     if p.use_thickness:
         reduced = gabriel_links(view, nb)
@@ -71,32 +72,113 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
         out.boundary_hops, out.thickness = thick.boundary_hops, thick.thickness
         out.centre_hops, out.thickness_ema = thick.centre_hops, thick.ema
         if not warm:
-            force += p.weight_thickness * thickness.compression_force(view, nb, thick, edge.large)
+            forces.group()
+            forces.add(thickness.compression_force(view, nb, thick, edge.large), p.weight_thickness)
 
     if p.use_density:
         out.density_raw = density.raw_density(nb, edge, p)
         out.density = density.averaged_density(view, nb, out.density_raw)
-        force += np.where(inner, p.weight_density * density.density_force(view, nb, p), 0.0)
+        forces.group(inner_only=True)
+        forces.add(density.density_force(view, nb, p), p.weight_density)
 
-    command = smoothed(view, p.inertia * view.velocity + (1.0 - p.inertia) * force, p)
-    out.command = capped(command, p.max_speed)
+    out.command = decide(
+        view.velocity,
+        np.stack(forces.terms),
+        np.array(forces.weights),
+        np.array(forces.term_group),
+        np.array(forces.inner_only),
+        edge.boundary,
+        view.own.command,
+        view.omega,
+        p.inertia,
+        p.command_smoothing,
+        float(p.tick_rate),
+        p.max_speed,
+    )
     return Decision(out.command.copy(), out, ignored)
 
 
+@dataclass
+class Forces:
+    """The weighted forces f_k (B, 2) of one tick, in groups: the weighted terms of a group are
+    summed, then the group is added to the total, for robots off the boundary only if the group
+    is `inner_only` (the order of these sums is part of the result, down to the last bit)."""
+
+    terms: list[np.ndarray] = field(default_factory=list)
+    weights: list[float] = field(default_factory=list)
+    term_group: list[int] = field(default_factory=list)
+    inner_only: list[bool] = field(default_factory=list)
+
+    def group(self, inner_only: bool = False) -> None:
+        """Start a group; the next `add`s belong to it."""
+        self.inner_only.append(inner_only)
+
+    def add(self, force: np.ndarray, weight: float) -> None:
+        """weight * force, (B, 2), in the current group."""
+        self.terms.append(force)
+        self.weights.append(weight)
+        self.term_group.append(len(self.inner_only) - 1)
+
+
 @kernel
-def capped(command: np.ndarray, max_speed: float) -> np.ndarray:
-    """(B, 2) m/s, the commands shortened to at most max_speed, nan as 0 and inf as the
-    largest float (np.nan_to_num)."""
-    out = np.empty(command.shape)
-    for r in range(command.shape[0]):
-        cx, cy = command[r, 0], command[r, 1]
-        speed = math.sqrt(cx * cx + cy * cy)
-        if speed > max_speed:
-            cx, cy = cx * max_speed / max(speed, 1e-12), cy * max_speed / max(speed, 1e-12)
-        for k, value in enumerate((cx, cy)):
-            if math.isnan(value):
-                value = 0.0
-            elif math.isinf(value):
-                value = _LARGEST if value > 0 else -_LARGEST
-            out[r, k] = value
-    return out
+def decide(
+    velocity: np.ndarray,
+    terms: np.ndarray,
+    weights: np.ndarray,
+    term_group: np.ndarray,
+    inner_only: np.ndarray,
+    boundary: np.ndarray,
+    last: np.ndarray,
+    omega: np.ndarray,
+    inertia: float,
+    smoothing: float,
+    tick_rate: float,
+    max_speed: float,
+) -> np.ndarray:
+    """(B, 2) m/s, the commands: inertia * v + (1 - inertia) * the sum of the groups of the
+    weighted `terms` (K, B, 2) (`Forces`), low-passed with the last command (`smoothing`) and
+    capped at max_speed; nan as 0 and inf as the largest float (np.nan_to_num)."""
+    command = np.empty(velocity.shape)
+    count = term_group.shape[0]
+    for r in range(velocity.shape[0]):
+        total_x, total_y, part_x, part_y = 0.0, 0.0, 0.0, 0.0
+        for k in range(count):
+            term_x, term_y = weights[k] * terms[k, r, 0], weights[k] * terms[k, r, 1]
+            g = term_group[k]
+            if k == 0 or g != term_group[k - 1]:
+                part_x, part_y = term_x, term_y
+            else:
+                part_x, part_y = part_x + term_x, part_y + term_y
+            if k < count - 1 and term_group[k + 1] == g:
+                continue
+            if g == term_group[0]:
+                total_x, total_y = part_x, part_y
+            elif inner_only[g] and boundary[r]:
+                total_x, total_y = total_x + 0.0, total_y + 0.0
+            else:
+                total_x, total_y = total_x + part_x, total_y + part_y
+        cx = inertia * velocity[r, 0] + (1.0 - inertia) * total_x
+        cy = inertia * velocity[r, 1] + (1.0 - inertia) * total_y
+        if smoothing != 0.0:
+            cx, cy = smoothed(cx, cy, last[r, 0], last[r, 1], omega[r] / tick_rate, smoothing)
+        command[r, 0], command[r, 1] = capped(cx, cy, max_speed)
+    return command
+
+
+@kernel
+def capped(cx: float, cy: float, max_speed: float) -> tuple[float, float]:
+    """The command (cx, cy) m/s shortened to at most max_speed, then np.nan_to_num'd."""
+    speed = math.sqrt(cx * cx + cy * cy)
+    if speed > max_speed:
+        cx, cy = cx * max_speed / max(speed, 1e-12), cy * max_speed / max(speed, 1e-12)
+    return finite(cx), finite(cy)
+
+
+@kernel
+def finite(value: float) -> float:
+    """np.nan_to_num of one number: nan as 0, +-inf as the largest float of that sign."""
+    if math.isnan(value):
+        return 0.0
+    if math.isinf(value):
+        return _LARGEST if value > 0 else -_LARGEST
+    return value

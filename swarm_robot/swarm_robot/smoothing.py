@@ -16,31 +16,18 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
-from swarm_robot.local_view import LocalView
 from swarm_robot.neighbourhood import kernel
-from swarm_robot.params import ControllerParams
-
-
-def smoothed(view: LocalView, command: np.ndarray, p: ControllerParams) -> np.ndarray:
-    """(B, 2) m/s, the commands `command` (B, 2) blended with each robot's last command."""
-    if p.command_smoothing == 0.0:
-        return command
-    return smoothing_kernel(
-        command, view.own.command, view.omega, float(p.tick_rate), p.command_smoothing
-    )
 
 
 @kernel
-def smoothing_kernel(
-    command: np.ndarray, last: np.ndarray, omega: np.ndarray, tick_rate: float, share: float
-) -> np.ndarray:
-    """(B, 2) share * R(-omega / tick_rate) last + (1 - share) * command."""
-    out = np.empty(command.shape)
-    for r in range(command.shape[0]):
-        turn = -omega[r] / tick_rate
-        c, s = math.cos(turn), math.sin(turn)
-        out[r, 0] = share * (c * last[r, 0] - s * last[r, 1]) + (1.0 - share) * command[r, 0]
-        out[r, 1] = share * (s * last[r, 0] + c * last[r, 1]) + (1.0 - share) * command[r, 1]
-    return out
+def smoothed(
+    cx: float, cy: float, last_x: float, last_y: float, turn: float, share: float
+) -> tuple[float, float]:
+    """The command (cx, cy) m/s blended with the last one, turned by -turn (rad, this tick's
+    own turn omega / tick_rate) into this tick's frame:
+    share * R(-turn) last + (1 - share) * command."""
+    c, s = math.cos(-turn), math.sin(-turn)
+    return (
+        share * (c * last_x - s * last_y) + (1.0 - share) * cx,
+        share * (s * last_x + c * last_y) + (1.0 - share) * cy,
+    )
