@@ -21,10 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
-
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.neighbourhood import Neighbourhood, kernel
 from swarm_robot.params import ControllerParams
 
 
@@ -40,32 +38,37 @@ class CriticalState:
     force: np.ndarray
 
 
-@njit(cache=True)
+@kernel
 def critical_kernel(
     x: np.ndarray,
     y: np.ndarray,
     distance: np.ndarray,
     start: np.ndarray,
     count: np.ndarray,
-    leader_link: np.ndarray,
+    leader_hops: np.ndarray,
     closing: float,
     slack: float,
     radio_range: float,
     gain: float,
     cap: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per link: critical (E,); per robot: tense (B,) and the pull (B, 2), as the module says.
-
-    closing = (s R)^2, slack = c R, all in m."""
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per link: critical (E,); per robot: tense, has_critical, leader_near (B,) and the pull
+    (B, 2), as the module says. closing = (s R)^2, slack = c R, all in m."""
     links, robots = x.shape[0], start.shape[0]
     critical = np.zeros(links, np.bool_)
     tense = np.zeros(robots, np.bool_)
+    has_critical = np.zeros(robots, np.bool_)
+    leader_near = np.zeros(robots, np.bool_)
     force = np.zeros((robots, 2))
     for b in range(robots):
         first, last = start[b], start[b] + count[b]
         for e in range(first, last):
+            to_leader = False
+            for leader in range(leader_hops.shape[1]):
+                to_leader |= leader_hops[e, leader] == 0
+            leader_near[b] |= to_leader
             alone = True
-            if not leader_link[e]:
+            if not to_leader:
                 for k in range(first, last):
                     if k != e:
                         dx, dy = x[k] - x[e], y[k] - y[e]
@@ -73,6 +76,7 @@ def critical_kernel(
                             alone = False
                             break
             critical[e] = alone
+            has_critical[b] |= alone
             d = distance[e]
             if alone and d > slack and d > 0.0:
                 tense[b] = True
@@ -80,34 +84,23 @@ def critical_kernel(
                 pull = min(pull, cap)
                 force[b, 0] += pull * x[e] / d
                 force[b, 1] += pull * y[e] / d
-    return critical, tense, force
-
-
-def leader_links(view: LocalView) -> np.ndarray:
-    """(E,) bool, the neighbour says it is a leader (hop count 0 to some leader)."""
-    hops = view.heard.leader_hops
-    if hops.shape[1] == 0:
-        return np.zeros(view.links, bool)
-    return (hops == 0).any(axis=1)
+    return critical, tense, has_critical, leader_near, force
 
 
 def critical_links(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> CriticalState:
     """Which links are critical, which robots are tense, and their pull toward tense links."""
-    leader = leader_links(view)
     closing = (p.critical_share * p.radio_range) ** 2
-    critical, tense, force = critical_kernel(
+    critical, tense, has_critical, leader_near, force = critical_kernel(
         nb.x,
         nb.y,
         nb.distance,
         nb.start,
         nb.count,
-        leader,
+        view.heard.leader_hops,
         closing,
         p.critical_slack * p.radio_range,
         p.radio_range,
         p.critical_gain,
         p.critical_cap,
     )
-    has_critical = nb.max(critical.astype(np.int8), 0) > 0
-    leader_near = nb.max(leader.astype(np.int8), 0) > 0
     return CriticalState(critical, tense, has_critical, leader_near, force)

@@ -14,15 +14,13 @@ its place without cutting anything, moves toward its neighbour of highest demand
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
-
 from swarm_robot.critical import CriticalState
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood
+from swarm_robot.neighbourhood import Neighbourhood, kernel
 from swarm_robot.params import ControllerParams
 
 
-@njit(cache=True)
+@kernel
 def demand_kernel(
     heard: np.ndarray,
     x: np.ndarray,
