@@ -76,12 +76,14 @@ def test_demand_is_one_at_a_tense_robot_and_decays_per_hop():
     chain = np.array([[0.0, 0.0], [1.1, 0.0], [1.5, 0.5], [1.5, -0.5], [2.0, 0.0]])
     heard = Broadcast.initial(5, 1)
     heard.demand[:] = [1.0, 0.0, 0.3, 0.0, 0.0]
-    view, nb, crit, p = critical_of(chain, heard)
+    view, nb, crit, p = critical_of(chain, heard, demand_chain_decay=0.97)
     demand, pull = demand_flow(view, nb, crit, p)
     assert demand[0] == 1.0 and crit.tense[0]
+    assert crit.has_critical[1:].any() and not crit.has_critical[1:].all()
     for robot in range(1, 5):
         heard_max = heard.demand[view.neighbour_id[view.edge_robot == robot]].max()
-        expected = 1.0 if crit.tense[robot] else p.demand_decay * heard_max
+        decay = p.demand_chain_decay if crit.has_critical[robot] else p.demand_decay
+        expected = 1.0 if crit.tense[robot] else decay * heard_max
         assert demand[robot] == pytest.approx(expected)
     free = ~crit.has_critical & ~crit.leader_near
     assert not free[0] and not (pull[~free] != 0).any()

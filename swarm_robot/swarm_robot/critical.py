@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from swarm_robot.local_view import LocalView
 from swarm_robot.neighbourhood import Neighbourhood, kernel
 from swarm_robot.params import ControllerParams

@@ -1,9 +1,11 @@
 """Demand flow: spare robots of the thick parts move toward the thin parts that need them.
 
 A robot with a tense critical link (swarm_robot.critical) asks for help; the request spreads
-hop by hop, weakening by a factor g (demand_decay) per hop,
+hop by hop, weakening by a factor g (demand_decay) per hop, and by g_c (demand_chain_decay)
+through robots that hold a critical link themselves (a thin chain can only pass it on),
 
-    D(r) = 1 if r is tense, else g max_{n in N_r} D(n)        (D(n): n's broadcast),
+    D(r) = 1 if r is tense, else g_r max_{n in N_r} D(n),  g_r = g_c if r holds a critical
+    link, else g                                              (D(n): n's broadcast, <= 1),
 
 and a robot that holds no critical link and has no leader neighbour, so that it can leave
 its place without cutting anything, moves toward its neighbour of highest demand,
@@ -14,6 +16,7 @@ its place without cutting anything, moves toward its neighbour of highest demand
 from __future__ import annotations
 
 import numpy as np
+
 from swarm_robot.critical import CriticalState
 from swarm_robot.local_view import LocalView
 from swarm_robot.neighbourhood import Neighbourhood, kernel
@@ -29,8 +32,10 @@ def demand_kernel(
     start: np.ndarray,
     count: np.ndarray,
     tense: np.ndarray,
+    chain: np.ndarray,
     free: np.ndarray,
     decay: float,
+    chain_decay: float,
     weight: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(B,) D(r) and (B, 2) m/s the pull of the free robots toward their neediest neighbour."""
@@ -42,7 +47,8 @@ def demand_kernel(
         for e in range(start[b], start[b] + count[b]):
             if heard[e] > best:
                 best, at = heard[e], e
-        demand[b] = 1.0 if tense[b] else decay * best
+        best = min(best, 1.0)
+        demand[b] = 1.0 if tense[b] else (chain_decay if chain[b] else decay) * best
         if free[b] and at >= 0 and distance[at] > 0.0:
             pull = weight * demand[b]
             force[b, 0] = pull * x[at] / distance[at]
@@ -63,7 +69,9 @@ def demand_flow(
         nb.start,
         nb.count,
         crit.tense,
+        crit.has_critical,
         free,
         p.demand_decay,
+        p.demand_chain_decay,
         p.weight_demand,
     )

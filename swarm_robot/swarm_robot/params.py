@@ -62,7 +62,8 @@ class ControllerParams:
         tense; critical_gain: m/s, K of the pull K (d - c R) / (R - d); critical_cap: m/s, the
         pull's cap per link.
     Demand flow (swarm_robot.demand; strategy stretch)
-        demand_decay: factor per hop; weight_demand: m/s at demand 1.
+        demand_decay: factor per hop; demand_chain_decay: factor per hop through robots that
+        hold a critical link; weight_demand: m/s at demand 1.
     Stages
         use_leader, use_thickness, use_density: the mechanisms beyond Base (the paper's);
         use_critical, use_demand: beyond the paper (strategy stretch).
@@ -108,6 +109,7 @@ class ControllerParams:
     critical_gain: float = 0.5
     critical_cap: float = 1.0
     demand_decay: float = 0.9
+    demand_chain_decay: float = 0.9
     weight_demand: float = 0.5
     use_leader: bool = True
     use_thickness: bool = True
@@ -149,6 +151,7 @@ class ControllerParams:
             "critical_share",
             "critical_slack",
             "demand_decay",
+            "demand_chain_decay",
         ):
             if not 0 <= getattr(self, name) <= 1:
                 raise ParameterError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
