@@ -82,6 +82,20 @@ def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
     assert_same_run(distributed, reference, positions)
 
 
+def test_strategy_stretch_over_ros_reproduces_the_headless_run(tmp_path, ros_domain_id):
+    """Our strategy runs like the paper's: the demand it broadcasts crosses the batch messages,
+    and the evaluator node says where the swarm broke exactly as swarm-sim does."""
+    trial = dict(strategy="stretch", robots=40, leaders=3, max_time=90.0, seed=1)
+    distributed = launch_trial(tmp_path, ros_domain_id, trial, "--processes", "2")
+    reference, positions = headless(**trial)
+    assert distributed["disconnected"]
+    assert_same_run(distributed, reference, positions)
+    for key in ("detached_robots", "detached_leaders", "gap_robots"):
+        assert distributed[key] == reference[key], key
+    for key in ("gap_m", "gap_leader_m", "thin_share", "tree_length"):
+        assert distributed[key] == pytest.approx(reference[key], abs=1e-9), key
+
+
 def test_noisy_lossy_run_reproduces_the_headless_run(tmp_path, ros_domain_id):
     """5% noise and 10% loss: stale neighbours (the medium's older broadcast tables) cross the
     batch messages and the run is still the headless one, to the bit."""
