@@ -10,7 +10,7 @@ CONSOLE_SCRIPTS = [
     "swarm-figure = swarm_eval.figures:main",
     "evaluator = swarm_eval.evaluator_node:main",
     "recorder = swarm_eval.recorder_node:main",
-    "swarm-render = swarm_eval.render:main",
+    "swarm-render = swarm_eval.pictures.cli:main",
     "swarm-bag-recover = swarm_eval.bag:main",
     "swarm-launch = swarm_eval.launch:main",
 ]

@@ -2,15 +2,17 @@
 
 The bag comes from a real run recorded by the recorder (test_bag.record_run); the pictures
 are checked for their pixel size, for not being blank, and for the colours of the leaders
-and of the Steiner tree at the disconnection.
+and of the Steiner tree at the disconnection; the MP4, encoded by the ffmpeg that
+imageio-ffmpeg ships (no skip: it needs nothing on the machine), for its frame count.
 """
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 from pathlib import Path
+from types import SimpleNamespace
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
@@ -18,14 +20,14 @@ from matplotlib.figure import Figure
 from PIL import Image
 from test_bag import module_domain, record_run
 
-from swarm_eval import render
+from swarm_eval.pictures import cli, comparison, drawing, recorded, video
 from swarm_eval.steiner import steiner_tree
 
 pytestmark = pytest.mark.timeout(120)
 
 DOMAIN_OFFSET = 53
-SNAPSHOT_PIXELS = tuple(round(s * render.SNAPSHOT_DPI) for s in render.SNAPSHOT_SIZE)
-ANIMATION_PIXELS = tuple(round(s * render.ANIMATION_DPI) for s in render.ANIMATION_SIZE)
+SNAPSHOT_PIXELS = tuple(round(s * drawing.SNAPSHOT_DPI) for s in drawing.SNAPSHOT_SIZE)
+ANIMATION_PIXELS = tuple(round(s * drawing.ANIMATION_DPI) for s in drawing.ANIMATION_SIZE)
 
 
 @pytest.fixture(scope="module")
@@ -62,15 +64,15 @@ def test_snapshots_show_the_swarm(rendered):
         assert Image.open(path).size == SNAPSHOT_PIXELS
         image = rgb(path)
         assert len(np.unique(image.reshape(-1, 3), axis=0)) > 50, f"{path} looks blank"
-        assert pixels_of(image, render.LEADER) > 30, f"no leader colour in {path}"
-        assert pixels_of(image, render.ROBOT) > 30, f"no robots in {path}"
+        assert pixels_of(image, drawing.LEADER) > 30, f"no leader colour in {path}"
+        assert pixels_of(image, drawing.ROBOT) > 30, f"no robots in {path}"
 
 
 def test_last_frame_shows_the_steiner_tree(rendered):
     _, paths = rendered
     first, last = sorted(p for p in paths if p.suffix == ".png")
-    assert pixels_of(rgb(last), render.STEINER) > 30
-    assert pixels_of(rgb(first), render.STEINER) == 0
+    assert pixels_of(rgb(last), drawing.STEINER) > 30
+    assert pixels_of(rgb(first), drawing.STEINER) == 0
 
 
 def test_animation_has_frames(rendered):
@@ -80,14 +82,65 @@ def test_animation_has_frames(rendered):
     assert image.size == ANIMATION_PIXELS
     assert image.n_frames > 1
     image.seek(image.n_frames - 1)
-    assert image.info["duration"] == round(1000 * render.HOLD)
+    assert image.info["duration"] == round(1000 * video.HOLD)
 
 
-@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="no ffmpeg")
-def test_mp4_animation(rendered, tmp_path):
+def decoded_mp4(path: Path) -> tuple[dict, list[np.ndarray]]:
+    """The metadata and the RGB frames (h, w, 3) of a video, decoded by imageio-ffmpeg."""
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    width, height = meta["size"]
+    return meta, [np.frombuffer(f, np.uint8).reshape(height, width, 3) for f in reader]
+
+
+def test_mp4_animation_of_a_bag(rendered, tmp_path):
+    """The bundled ffmpeg encodes the run: one video frame per animated tick, plus the hold."""
     bag, _ = rendered
-    paths = render.render_bag(bag, tmp_path, times=[1.0], fps=10, every=50, mp4=True)
-    assert paths[-1].suffix == ".mp4" and paths[-1].stat().st_size > 10_000
+    paths = cli.render_bag(bag, tmp_path, times=[1.0], fps=10, every=50, mp4=True)
+    assert paths[-1].suffix == ".mp4"
+    ticks = len(recorded.read_run(bag).frames)
+    expected = len(drawing.animation_frames(ticks, 50)) + video.hold_frames(10)
+    meta, frames = decoded_mp4(paths[-1])
+    assert meta["codec"] == "h264" and meta["fps"] == 10
+    assert len(frames) == expected
+    assert frames[0].shape == (*ANIMATION_PIXELS[::-1], 3)
+    assert imageio_ffmpeg.count_frames_and_secs(str(paths[-1]))[0] == expected
+
+
+def test_mp4_keeps_frame_order_and_holds_the_last(tmp_path):
+    """Seven flat grey frames come back in order (within H.264's loss), the last repeated."""
+    greys = [30 * k for k in range(7)]
+    images = [np.full((120, 160, 3), g, np.uint8) for g in greys]
+    path = tmp_path / "greys.mp4"
+    video.write_mp4(images, path, fps=5)
+    _, frames = decoded_mp4(path)
+    hold = video.hold_frames(5)
+    assert len(frames) == len(greys) + hold
+    means = [float(f.mean()) for f in frames]
+    np.testing.assert_allclose(means, greys + [greys[-1]] * hold, atol=3)
+
+
+def truth(tick: int, ids: list[int], x: list[float]) -> SimpleNamespace:
+    """A GroundTruth-like message: robots on the x axis, robot 0 the leader."""
+    return SimpleNamespace(
+        tick=tick, time=tick / 10, robots=3, ids=ids, x=x, y=[0.0] * len(ids),
+        leader_ids=[0], boundary=[False] * len(ids),
+    )  # fmt: skip
+
+
+def test_run_frames_keep_failed_robots_where_they_were_last_seen():
+    truths = [truth(0, [0, 1, 2], [0.0, 1.0, 2.0]), truth(1, [0, 1, 2], [0.0, 1.1, 2.2])]
+    truths += [truth(2, [0, 1], [0.0, 1.2]), truth(3, [0, 1], [0.0, 1.3])]
+    failures = [SimpleNamespace(tick=2, ids=[2])]
+    outcome = recorded.Outcome(3, 0.3, True, "all", np.array([[0.0, 0.0], [1.3, 0.0]]))
+    frames = recorded._frames(truths, failures, outcome)
+    assert [f.tick for f in frames] == [0, 1, 2, 3]
+    assert [len(f.failed_positions) for f in frames] == [0, 0, 1, 1]
+    np.testing.assert_array_equal(frames[3].failed_positions, [[2.2, 0.0]])
+    assert frames[0].leader_mask.tolist() == [True, False, False]
+    assert [f.steiner is not None for f in frames] == [False, False, False, True]
+    assert frames[3].steiner[1].length == pytest.approx(1.3)
+    assert frames[3].note == "disconnected at 0.30 s"
 
 
 def test_draw_swarm_marks_everything():
@@ -96,7 +149,7 @@ def test_draw_swarm_marks_everything():
     terminals = positions[leaders]
     fig = Figure()
     ax = fig.add_subplot()
-    render.draw_swarm(
+    drawing.draw_swarm(
         ax,
         positions,
         (np.array([0, 1, 1, 2]), np.array([1, 0, 2, 1])),
@@ -116,12 +169,14 @@ def test_draw_swarm_marks_everything():
 
 
 def test_comparison_figure(tmp_path):
-    png, pdf = render.comparison_figure(tmp_path / "cmp", robots=30, leaders=2, times=(1.0, 4.0))
-    width = round(render.PANEL_SIZE * 2 * 150)
-    height = round((render.PANEL_SIZE * 3 + 0.8) * 150)
+    png, pdf = comparison.comparison_figure(
+        tmp_path / "cmp", robots=30, leaders=2, times=(1.0, 4.0)
+    )
+    width = round(comparison.PANEL_SIZE * 2 * comparison.COMPARISON_DPI)
+    height = round((comparison.PANEL_SIZE * 3 + 0.8) * comparison.COMPARISON_DPI)
     assert Image.open(png).size == (width, height)
     assert pdf.stat().st_size > 0
-    assert pixels_of(rgb(png), render.LEADER) > 30
+    assert pixels_of(rgb(png), drawing.LEADER) > 30
 
 
 def test_cli_needs_a_bag_or_comparison():
