@@ -1,6 +1,8 @@
 """The recorder writes rosbag2 (MCAP) bags that an independent reader opens, without loss.
 
-Offline: the bag format details (definitions, QoS, a written and a truncated file). Online:
+Two independent readers check every bag: rosbags (its own CDR and .msg code) and mcap with
+mcap-ros2-support (decodes with the schema text stored in the bag). Offline: the bag format
+details (definitions, QoS, a written and a truncated file). Online:
 one real run (world, two robot processes, evaluator) recorded by two recorders in this
 module's own ROS domain; one is stopped with SIGINT at the end, the other killed with SIGKILL
 in the middle and its bag recovered with `swarm-bag-recover`.
@@ -23,6 +25,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
 from processes import ros_env, start, stop, wait_for_line
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
@@ -116,7 +119,34 @@ def decoded(bag: Path, topic: str) -> list[tuple[int, object, bytes]]:
         ]
 
 
+def decoded_by_mcap_ros2(bag: Path, topic: str) -> list[object]:
+    """The messages of one topic, decoded by mcap-ros2-support from the bag's own schemas."""
+    with open(bag / f"{bag.name}_0.mcap", "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        return [decoded for _, _, _, decoded in reader.iter_decoded_messages(topics=[topic])]
+
+
 # --- offline -------------------------------------------------------------------------
+
+
+def test_dependencies_are_the_fields_rosidl_parses():
+    """Constants, comments, bounded strings and arrays are read as rosidl_adapter reads them."""
+    text = "\n".join(
+        [
+            "# geometry_msgs/Pose in a comment is no field",
+            "uint8 MODE_FAST=2",
+            "string<=8 name",
+            "std_msgs/Header header",
+            "Broadcast[] heard  # same package, unbounded array",
+            "geometry_msgs/Point[<=5] corners",
+            "float64[3] gains",
+        ]
+    )
+    assert bagfile.dependencies("swarm_msgs/msg/Probe", text) == [
+        "geometry_msgs/Point",
+        "std_msgs/Header",
+        "swarm_msgs/Broadcast",
+    ]
 
 
 def test_message_definition_is_rosbag2s_concatenation():
@@ -253,6 +283,23 @@ def test_every_tick_recorded_and_decoded_as_published(run):
     assert report.time == result["t_disconnect"]
     assert (report.strategy, report.seed, report.robots) == ("all", 0, ROBOTS)
     assert report.failure_rate == FAILURE_RATE
+
+
+def test_second_reader_decodes_the_same_run(run):
+    """mcap-ros2-support, from the schemas in the bag, reads what rosbags reads."""
+    by_rosbags = [m for _, m, _ in decoded(run.bag, topics.GROUND_TRUTH)]
+    by_mcap = decoded_by_mcap_ros2(run.bag, topics.GROUND_TRUTH)
+    assert [m.tick for m in by_mcap] == [m.tick for m in by_rosbags]
+    for ours, theirs in zip(by_mcap, by_rosbags, strict=True):
+        assert list(ours.ids) == list(theirs.ids) and list(ours.boundary) == list(theirs.boundary)
+        np.testing.assert_array_equal(ours.x, theirs.x)
+        np.testing.assert_array_equal(ours.theta, theirs.theta)
+        assert ours.header.frame_id == theirs.header.frame_id
+    (report,) = decoded_by_mcap_ros2(run.bag, topics.DISCONNECTION)
+    assert report.tick == run.result["steps"] and report.strategy == "all"
+    assert [(p.x, p.y) for p in report.leader_positions] == [
+        (p.x, p.y) for p in decoded(run.bag, topics.DISCONNECTION)[0][1].leader_positions
+    ]
 
 
 def test_failures_match_the_vanished_robots(run):

@@ -49,6 +49,7 @@ from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
+from rosidl_adapter.parser import parse_message_string
 
 METADATA_VERSION = 9
 """rosbag2 metadata version written by Jazzy (QoS profiles as YAML sequences)."""
@@ -63,11 +64,6 @@ SEPARATOR = "=" * 80
 DAMAGED_SUFFIX = ".damaged"
 
 _TYPE_NAME = re.compile(r"^([a-zA-Z][a-zA-Z0-9_]*)/((?:msg|srv)/)?([a-zA-Z][a-zA-Z0-9_]*)$")
-_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_PRIMITIVES = frozenset(
-    "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 "
-    "string".split()
-)
 
 
 class BagError(RuntimeError):
@@ -99,15 +95,14 @@ def interface_file(type_name: str, extension: str) -> Path:
     return path
 
 
-def _dependencies(text: str, package: str) -> list[str]:
-    """Non-primitive field types of a .msg text, package-qualified, sorted (as rosbag2)."""
-    found = set()
-    for match in _FIELD_TYPE.finditer(text):
-        field_type = match.group(1)
-        if field_type in _PRIMITIVES:
-            continue
-        found.add(field_type if "/" in field_type else f"{package}/{field_type}")
-    return sorted(found)
+def dependencies(type_name: str, text: str) -> list[str]:
+    """The non-primitive field types `pkg/Type` of a type's .msg text, sorted (as rosbag2),
+    as rosidl_adapter's parser reads the fields (constants and comments are no fields)."""
+    package, _, name = _split_type(type_name)
+    spec = parse_message_string(package, name, text)
+    return sorted(
+        {f"{f.type.pkg_name}/{f.type.type}" for f in spec.fields if not f.type.is_primitive_type()}
+    )
 
 
 def message_definition(type_name: str) -> str:
@@ -117,7 +112,7 @@ def message_definition(type_name: str) -> str:
     def expand(name: str) -> str:
         text = interface_file(name, "msg").read_text()
         result = text
-        for dependency in _dependencies(text, _split_type(name)[0]):
+        for dependency in dependencies(name, text):
             if dependency not in seen:
                 seen.add(dependency)
                 result += f"\n{SEPARATOR}\nMSG: {dependency}\n" + expand(dependency)
