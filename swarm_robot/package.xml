@@ -12,11 +12,11 @@
 
   <depend>rclpy</depend>
   <depend>swarm_msgs</depend>
+  <depend>rcl_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
 
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -12,13 +12,17 @@
 
   <depend>rclpy</depend>
   <depend>swarm_msgs</depend>
+  <depend>swarm_robot</depend>
+  <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>visualization_msgs</depend>
 
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-pymunk-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
