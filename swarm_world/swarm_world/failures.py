@@ -28,10 +28,7 @@ class Failures:
         self.rng = rng
 
     def draw(self, alive: NDArray[np.bool_]) -> NDArray[np.int64]:
-        """Global ids of the robots that fail this tick.
-
-        Args:
-            alive: (robots,) True for robots still in the world.
-        """
+        """Global ids of the robots that fail this tick; alive (robots,) is True for the robots
+        still in the world."""
         u = self.rng.random(len(alive))
         return np.flatnonzero(alive & ~self.immune & (u < self.p_tick)).astype(np.int64)

@@ -45,16 +45,11 @@ class DriveLimits:
 def drive(
     speed: FloatArray, turn_rate: FloatArray, desired: FloatArray, limits: DriveLimits
 ) -> tuple[FloatArray, FloatArray]:
-    """Next motor state of ``n`` robots.
+    """Next motor state ``(speed, turn_rate)`` of ``n`` robots, (n,) each, m/s and rad/s.
 
-    Args:
-        speed: (n,) current forward speed, m/s (negative = backward).
-        turn_rate: (n,) current turn rate, rad/s (counter-clockwise positive).
-        desired: (n, 2) desired motion vectors in the body frame (x forward, y left), m/s.
-        limits: actuation limits.
-
-    Returns:
-        ``(speed, turn_rate)``: (n,) new forward speed, m/s, and turn rate, rad/s.
+    speed (n,) is the current forward speed, m/s (negative = backward); turn_rate (n,) the
+    current turn rate, rad/s (counter-clockwise positive); desired (n, 2) the desired motion
+    vectors in the body frame (x forward, y left), m/s; limits the actuation limits.
     """
     alpha = np.arctan2(desired[:, 1], desired[:, 0])
     backward = np.abs(alpha) > np.pi / 2

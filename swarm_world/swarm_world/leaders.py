@@ -31,11 +31,9 @@ class LeaderTrajectory(Protocol):
     ) -> FloatArray:
         """(L, 2) world-frame leader velocities, m/s, each of norm <= the speed cap.
 
-        Args:
-            tick: ticks since the scripted motion started (0 on the first scripted tick).
-            time: seconds since the scripted motion started.
-            positions: (L, 2) current leader positions, world frame, m.
-            initial: (L, 2) leader positions when the scripted motion started, m.
+        tick counts the ticks since the scripted motion started (0 on its first tick), time
+        the seconds since then; positions (L, 2) are the leaders' current positions and
+        initial (L, 2) those when the scripted motion started, world frame, m.
         """
         ...
 
