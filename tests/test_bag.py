@@ -34,6 +34,7 @@ from std_msgs.msg import String
 
 from swarm_eval import bag as bagfile
 from swarm_robot import topics
+from swarm_world import markers
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -44,6 +45,7 @@ DEFAULT_TOPICS = {
     topics.GROUND_TRUTH: "swarm_msgs/msg/GroundTruth",
     topics.FAILURES: "swarm_msgs/msg/FailureEvent",
     topics.DISCONNECTION: "swarm_msgs/msg/DisconnectionReport",
+    topics.MARKERS: "visualization_msgs/msg/MarkerArray",
 }
 
 
@@ -363,3 +365,41 @@ def test_sigkill_keeps_complete_chunks_and_recovers(run, tmp_path):
         t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
     }
     assert counts[topics.GROUND_TRUTH] == len(kept)
+
+
+# --- viewing -------------------------------------------------------------------------
+
+LAYOUT = Path(__file__).resolve().parents[1] / "docs" / "foxglove_layout.json"
+
+
+def layout_panels(node: object) -> list[str]:
+    """The panel ids in a Foxglove layout tree (a panel id or {first, second, ...})."""
+    if isinstance(node, str):
+        return [node]
+    return layout_panels(node["first"]) + layout_panels(node["second"])
+
+
+def test_foxglove_layout_shows_what_the_recorder_records():
+    layout = json.loads(LAYOUT.read_text())
+    panels = layout_panels(layout["layout"])
+    assert sorted(panels) == sorted(layout["configById"])
+    three_d = layout["configById"]["3D!swarm"]
+    assert three_d["followTf"] == markers.FRAME
+    shown = [t for t, c in three_d["topics"].items() if c["visible"]]
+    shown += [c["topicPath"] for p, c in layout["configById"].items() if p.startswith("Raw")]
+    assert shown == [topics.MARKERS, topics.DISCONNECTION, topics.FAILURES]
+    assert set(shown) <= set(DEFAULT_TOPICS), "the recorder records every topic the layout shows"
+
+
+def test_bag_holds_the_markers_foxglove_draws(run):
+    """The recorded markers: robots as spheres, links as lines, in the frame `world`."""
+    arrays = decoded_by_mcap_ros2(run.bag, topics.MARKERS)
+    assert len(arrays) >= 2, "markers every markers_every ticks"
+    truths = {m.tick: m for _, m, _ in decoded(run.bag, topics.GROUND_TRUTH)}
+    first = arrays[0]
+    robots, links = first.markers
+    assert {robots.header.frame_id, links.header.frame_id} == {markers.FRAME}
+    assert robots.type == 7 and links.type == 5  # SPHERE_LIST, LINE_LIST
+    assert len(robots.points) == ROBOTS == len(truths[0].ids)
+    assert [p.x for p in robots.points] == list(truths[0].x)
+    assert len(links.points) > 0 and len(links.points) % 2 == 0

@@ -5,8 +5,8 @@
     recorder --bag DIR [--all-topics]        (the same, as plain arguments)
 
 The bag is what `ros2 bag record -s mcap -o DIR` writes (see swarm_eval.bag): DIR/DIR_0.mcap
-and DIR/metadata.yaml. Default topics: /clock, /swarm/ground_truth, /swarm/failures and
-/swarm/disconnection; `all_topics` records every visible topic it discovers, including every
+and DIR/metadata.yaml. Default topics: /clock, /swarm/ground_truth, /swarm/failures,
+/swarm/disconnection and /swarm/markers (for Foxglove, docs/foxglove_layout.json); `all_topics` records every visible topic it discovers, including every
 robot's local views and commands.
 
 A topic is subscribed once a publisher of it is discovered, like rosbag2 does: reliable if
@@ -53,7 +53,13 @@ from rclpy.utilities import remove_ros_args
 from swarm_eval.bag import BagError, BagWriter, qos_dict
 from swarm_robot import topics
 
-DEFAULT_TOPICS = ["/clock", topics.GROUND_TRUTH, topics.FAILURES, topics.DISCONNECTION]
+DEFAULT_TOPICS = [
+    "/clock",
+    topics.GROUND_TRUTH,
+    topics.FAILURES,
+    topics.DISCONNECTION,
+    topics.MARKERS,
+]
 QUEUE_DEPTH = 1000
 """Messages the middleware keeps per topic while the recorder is busy."""
 DISCOVERY_PERIOD = 1.0  # s, between graph checks once the requested topics are recorded
