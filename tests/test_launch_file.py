@@ -159,11 +159,12 @@ sys.exit(service.run())
     reason="launch/launch_ros not importable (not on PyPI): the launch file is checked statically",
 )
 def test_launch_file_runs(tmp_path, ros_domain_id):
-    """Dynamic check (full ROS 2 install only): a short run through the launch file."""
-    pairs = [
-        "robots:=24", "leaders:=3", "max_time:=4", f"bag:={tmp_path / 'bag'}",
-        f"log_dir:={tmp_path}", f"domain_id:={module_domain(ros_domain_id, DOMAIN_OFFSET)}",
-    ]  # fmt: skip
+    """Dynamic check (where launch imports): a short run through the launch file records its
+    bag from tick 0 and gives swarm-launch's result for the same arguments."""
+    domain = module_domain(ros_domain_id, DOMAIN_OFFSET)
+    trial = {"robots": "24", "leaders": "3", "max_time": "4"}
+    pairs = [f"{k}:={v}" for k, v in trial.items()]
+    pairs += [f"bag:={tmp_path / 'bag'}", f"log_dir:={tmp_path}", f"domain_id:={domain}"]
     done = subprocess.run(
         [sys.executable, "-c", RUN_LAUNCH, str(INSTALLED), *pairs],
         capture_output=True,
@@ -172,5 +173,18 @@ def test_launch_file_runs(tmp_path, ros_domain_id):
     )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     result = json.loads((tmp_path / "result.json").read_text())
-    assert result["robots"] == 24 and result["strategy"] == "all"
     assert (tmp_path / "bag" / "metadata.yaml").is_file()
+    argv = [f"--{k.replace('_', '-')}={v}" for k, v in trial.items()]
+    reference = tmp_path / "swarm-launch"
+    done = subprocess.run(
+        ["swarm-launch", *argv, f"--domain-id={domain}", f"--log-dir={reference}"],
+        capture_output=True,
+        text=True,
+        timeout=100,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    expected = json.loads((reference / "result.json").read_text())
+    timing = {"wall_s", "steps_per_s"}
+    assert {k: v for k, v in result.items() if k not in timing} == {
+        k: v for k, v in expected.items() if k not in timing
+    }
