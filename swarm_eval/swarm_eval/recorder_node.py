@@ -6,8 +6,9 @@
 
 The bag is what `ros2 bag record -s mcap -o DIR` writes (see swarm_eval.bag): DIR/DIR_0.mcap
 and DIR/metadata.yaml. Default topics: /clock, /swarm/ground_truth, /swarm/failures,
-/swarm/disconnection and /swarm/markers (for Foxglove, docs/foxglove_layout.json); `all_topics` records every visible topic it discovers, including every
-robot's local views and commands.
+/swarm/disconnection and /swarm/markers (for Foxglove, docs/foxglove_layout.json);
+`all_topics` records every visible topic it discovers, including every robot's local views
+and commands.
 
 A topic is subscribed once a publisher of it is discovered, like rosbag2 does: reliable if
 all its publishers are, transient local if all are (so latched failure events and the
