@@ -1,12 +1,12 @@
 """`ros2 launch swarm_eval swarm.launch.py` starts what swarm-launch starts.
 
 launch and launch_ros are not on PyPI, so here and in CI the launch file is checked
-statically: it compiles, imports nothing but launch, launch_ros and swarm_eval.launch_plan,
-builds its arguments and nodes from launch_plan, and is installed to share/swarm_eval/launch;
-launch_plan itself runs here and gives swarm-launch's process plan, naming only executables
-that the packages install. On a full ROS 2 install, where launch and launch_ros import,
-test_launch_file_runs also runs the launch file through a LaunchService (a short real run);
-without them it is skipped and says so.
+statically: it compiles, imports nothing but launch, launch_ros, swarm_eval.launch_plan and
+the standard library, builds its arguments and nodes from launch_plan, and is installed to
+share/swarm_eval/launch; launch_plan itself runs here and gives swarm-launch's process plan,
+naming only executables that the packages install. On a full ROS 2 install, where launch and
+launch_ros import, test_launch_file_runs also runs the launch file through a LaunchService (a
+short real run, compared with swarm-launch's); without them it is skipped and says so.
 """
 
 from __future__ import annotations
@@ -54,7 +54,8 @@ def test_launch_file_compiles_and_uses_launch_plan():
     tree = ast.parse(source)
     imported = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
     imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
-    assert {m.split(".")[0] for m in imported} == {"launch", "launch_ros", "swarm_eval"}
+    packages = {m.split(".")[0] for m in imported} - set(sys.stdlib_module_names)
+    assert packages == {"launch", "launch_ros", "swarm_eval"}
     assert "swarm_eval.launch_plan" in imported
     functions = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
     assert "generate_launch_description" in functions

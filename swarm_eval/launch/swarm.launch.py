@@ -5,10 +5,13 @@
 Every option of swarm-launch is an argument of the same name (`--show-args` lists them); the
 nodes, their order and their parameters come from swarm_eval.launch_plan. The robots and the
 evaluator start once the recorder records the ground truth (at once without `bag`); the
-launch ends when the evaluator has written its result (log_dir/result.json). Unlike
+launch ends when the evaluator has written its result (log_dir/result.json), or when another
+process fails before (its name and exit code are logged). Unlike
 swarm-launch the run keeps the shell's ROS_DOMAIN_ID, so RViz2 or Foxglove on that domain see
 it, unless `domain_id` is given.
 """
+
+import os
 
 from launch import LaunchDescription
 from launch.actions import (
@@ -42,6 +45,28 @@ def _once_recorder_is_ready(recorder: Node, actions: list) -> RegisterEventHandl
     )
 
 
+def _shutdown_on_exit(name: str, node: Node, result: str) -> RegisterEventHandler:
+    """The launch ends when the evaluator exits (its result is written), or when another
+    process fails before it (as swarm-launch, which then names that process)."""
+
+    def on_exit(event, _context):
+        if name == "evaluator":
+            written = os.path.exists(result)
+            message = f"result in {result}" if written else "the evaluator wrote no result"
+            reason = "the evaluator ended"
+        elif event.returncode != 0:
+            message = f"{name} exited with code {event.returncode} before the end"
+            reason = message
+        else:
+            return None  # the world ends by itself once the evaluator has reported
+        return [
+            LogInfo(msg=f"swarm.launch.py: {message}"),
+            EmitEvent(event=Shutdown(reason=reason)),
+        ]
+
+    return RegisterEventHandler(OnProcessExit(target_action=node, on_exit=on_exit))
+
+
 def _run(context):
     values = {a.name: LaunchConfiguration(a.name).perform(context) for a in launch_arguments()}
     plan = run_plan(values)
@@ -55,24 +80,11 @@ def _run(context):
         )
         for spec in plan.nodes
     }
-    evaluator = nodes["evaluator"]
-    actions = (
-        []
-        if plan.domain_id is None
-        else [SetEnvironmentVariable("ROS_DOMAIN_ID", str(plan.domain_id))]
-    )
-    actions.append(
-        RegisterEventHandler(
-            OnProcessExit(
-                target_action=evaluator,
-                on_exit=[
-                    LogInfo(msg=f"swarm.launch.py: result in {plan.result}"),
-                    EmitEvent(event=Shutdown(reason="the evaluator reported")),
-                ],
-            )
-        )
-    )
-    first = ["world", "recorder"] if "recorder" in nodes else ["world"]
+    actions = []
+    if plan.domain_id is not None:
+        actions.append(SetEnvironmentVariable("ROS_DOMAIN_ID", str(plan.domain_id)))
+    actions += [_shutdown_on_exit(name, node, str(plan.result)) for name, node in nodes.items()]
+    first = [name for name in ("world", "recorder") if name in nodes]
     later = [node for name, node in nodes.items() if name not in first]
     actions += [nodes[name] for name in first]
     if "recorder" in nodes:
