@@ -24,7 +24,7 @@ import yaml
 from test_bag import module_domain
 from test_packaging import declared_console_scripts
 
-from swarm_eval import launch
+from swarm_eval import launch, launch_plan
 from swarm_eval.launch_plan import RECORDER_READY, launch_arguments, run_plan, swarm_launch_argv
 from swarm_world.scenario import ConfigError
 
@@ -57,6 +57,13 @@ def test_launch_file_compiles_and_uses_launch_plan():
     packages = {m.split(".")[0] for m in imported} - set(sys.stdlib_module_names)
     assert packages == {"launch", "launch_ros", "swarm_eval"}
     assert "swarm_eval.launch_plan" in imported
+    from_plan = [
+        alias.name
+        for n in ast.walk(tree)
+        if isinstance(n, ast.ImportFrom) and n.module == "swarm_eval.launch_plan"
+        for alias in n.names
+    ]
+    assert all(hasattr(launch_plan, name) for name in from_plan), from_plan
     functions = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
     assert "generate_launch_description" in functions
     called = {
