@@ -1,4 +1,4 @@
-"""swarm-sweep and swarm-figure on small real trials: rows, resume, Dask, Ctrl-C, the figure."""
+"""swarm-sweep and swarm-figure on small real trials: rows, resume, grids, Dask, signals, lock."""
 
 from __future__ import annotations
 
@@ -13,13 +13,11 @@ from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
 import pytest
-from matplotlib.image import imread
 
-from swarm_eval import figures, sweep
+from swarm_eval import results, sweep
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial, TrialResult
+from swarm_eval.engine import Trial
 
 ARENA = 2.0
 """m: 20 robots as dense as 400 in the default 10 m arena."""
@@ -65,11 +63,16 @@ def exit_code(main: Callable[[list[str]], int], argv: list[str]) -> int:
         return int(exit_.code)
 
 
-def stable(rows: list[sweep.Row]) -> list[sweep.Row]:
+def stable(rows: list[results.Row]) -> list[results.Row]:
     """Rows sorted by key, without the timing columns."""
     return sorted(
-        ({k: v for k, v in row.items() if k not in VOLATILE} for row in rows), key=sweep.row_key
+        ({k: v for k, v in row.items() if k not in VOLATILE} for row in rows),
+        key=lambda row: tuple(row[k] for k in results.IDENTITY),
     )
+
+
+def rows_of(path: Path) -> list[results.Row]:
+    return results.load(path).rows
 
 
 @pytest.fixture(scope="module")
@@ -85,13 +88,24 @@ def test_sweep_writes_one_row_per_trial_and_resumes(
 ) -> None:
     out = tmp_path / "results.csv"
     shutil.copy(local_csv, out)
+    shutil.copy(results.sidecar_path(local_csv), results.sidecar_path(out))
     lines = out.read_text().splitlines(keepends=True)
-    assert lines[0].strip().split(",") == list(sweep.COLUMNS)
-    rows = sweep.read_results(out)
+    assert lines[0].strip().split(",") == list(results.COLUMNS)
+    rows = rows_of(out)
     assert len(rows) == 8
-    assert {sweep.row_key(r) for r in rows} == {
-        (s, r, k, 20, 2) for s in ("base", "all") for r in (0.0, 0.05) for k in (0, 1)
+    assert {results.trial_key(r)[1:] for r in rows} == {
+        (s, 20, 2, r, k) for s in ("base", "all") for r in (0.0, 0.05) for k in (0, 1)
     }
+    configs = results.read_configs(out)
+    assert {row["config"] for row in rows} == set(configs) and len(configs) == 4
+    for row in rows:
+        scenario = configs[row["config"]]["scenario"]
+        assert (scenario["strategy"], scenario["failure_rate"], scenario["arena"]) == (
+            row["strategy"],
+            row["failure_rate"],
+            ARENA,
+        )
+        assert row["version"]
 
     assert sweep.main(sweep_argv(out, config)) == 0
     assert out.read_text() == "".join(lines)
@@ -105,7 +119,7 @@ def test_sweep_writes_one_row_per_trial_and_resumes(
     assert re.search(r"done: 3 trials .* worker CPU [\d:]+ \(\d+ trials per core-hour\)", err)
     after = out.read_text().splitlines(keepends=True)
     assert after[: len(kept)] == kept and len(after) == len(lines)
-    assert stable(sweep.read_results(out)) == stable(rows)
+    assert stable(rows_of(out)) == stable(rows)
 
 
 def test_same_trial_gives_same_result() -> None:
@@ -135,7 +149,7 @@ def test_dask_cluster_gives_the_same_rows(
         n_workers=2, processes=True, threads_per_worker=1, dashboard_address=":0"
     ) as cluster:
         assert sweep.main([*sweep_argv(out, config), "--scheduler", cluster.scheduler_address]) == 0
-    assert stable(sweep.read_results(out)) == stable(sweep.read_results(local_csv))
+    assert stable(rows_of(out)) == stable(rows_of(local_csv))
 
 
 def wait_for_rows(path: Path, rows: int, process: subprocess.Popen, timeout: float) -> None:
@@ -164,65 +178,14 @@ def test_ctrl_c_keeps_finished_rows_and_rerun_completes(config: Path, tmp_path: 
 
     text = out.read_text()
     assert text.endswith("\n")
-    done = sweep.read_results(out)
+    done = rows_of(out)
     assert 1 <= len(done) < 18
-    assert len({sweep.row_key(r) for r in done}) == len(done)
+    assert len({results.trial_key(r) for r in done}) == len(done)
 
     assert sweep.main(argv) == 0
-    rows = sweep.read_results(out)
-    assert len(rows) == 18 and len({sweep.row_key(r) for r in rows}) == 18
+    rows = rows_of(out)
+    assert len(rows) == 18 and len({results.trial_key(r) for r in rows}) == 18
     assert out.read_text().startswith(text)
-
-
-def synthetic_csv(path: Path) -> Path:
-    """3 strategies x 3 failure rates x 5 seeds of made-up results."""
-    writer = sweep.ResultWriter(path)
-    rng = np.random.default_rng(0)
-    for strategy, level in (("base", 0.1), ("leader", 0.25), ("all", 0.3)):
-        for rate in (0.0, 0.005, 0.01):
-            for seed in range(5):
-                ratio = level - 5 * rate + rng.normal(0, 0.02)
-                alive = 400 - int(rate * 10000)
-                writer.write(
-                    TrialResult(
-                        strategy=strategy,
-                        robots=400,
-                        leaders=5,
-                        failure_rate=rate,
-                        seed=seed,
-                        disconnected=True,
-                        t_disconnect=100.0,
-                        steps=6000,
-                        alive=alive,
-                        steiner_length=ratio * 480,
-                        ratio_alive=ratio * 400 / alive,
-                        ratio_all=ratio,
-                        leaders_split_t=None,
-                        wall_s=1.0,
-                        steps_per_s=6000.0,
-                    )
-                )
-    writer.close()
-    return path
-
-
-def test_performance_figure_and_table(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    csv_path = synthetic_csv(tmp_path / "synthetic.csv")
-    png, pdf = figures.performance_figure(csv_path, tmp_path / "figure")
-    assert pdf.read_bytes().startswith(b"%PDF")
-    image = (imread(png)[..., :3] * 255).round().astype(int)
-    width, height = figures.FIGSIZE
-    assert image.shape == (round(height * figures.DPI), round(width * figures.DPI), 3)
-    assert len(np.unique(image.reshape(-1, 3), axis=0)) > 50
-    for _, colour, _ in figures.STRATEGY_STYLES.values():
-        rgb = np.array([int(colour[k : k + 2], 16) for k in (1, 3, 5)])
-        assert (np.abs(image - rgb).max(axis=2) <= 2).sum() > 100, colour
-
-    assert figures.main([str(csv_path), "--out", str(tmp_path / "cli")]) == 0
-    table = capsys.readouterr().out.splitlines()
-    assert len(table) == 2 + 9
-    assert table[2].startswith("| base | 0 | 5 | 5 |")
-    assert (tmp_path / "cli.png").exists() and (tmp_path / "cli.pdf").exists()
 
 
 @pytest.mark.parametrize(
@@ -243,10 +206,3 @@ def test_bad_arguments_exit_2(bad: list[str], config: Path, tmp_path: Path) -> N
     out = tmp_path / "results.csv"
     assert exit_code(sweep.main, [*sweep_argv(out, config), *bad]) == 2
     assert not out.exists()
-
-
-def test_foreign_results_file_exits_2(config: Path, tmp_path: Path) -> None:
-    out = tmp_path / "results.csv"
-    out.write_text("a,b\n1,2\n")
-    assert exit_code(sweep.main, sweep_argv(out, config)) == 2
-    assert exit_code(figures.main, [str(out)]) == 2

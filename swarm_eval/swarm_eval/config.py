@@ -14,12 +14,17 @@ mapping of ControllerParams overrides (weights and thresholds), e.g.
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
+from dataclasses import fields
 from pathlib import Path
 
 import yaml
 
-from swarm_robot.params import ControllerParams, ParameterError
+from swarm_robot.params import STRATEGIES, ControllerParams, ParameterError
 from swarm_world.scenario import ConfigError, Scenario
+
+SCENARIO_KEYS = frozenset(f.name for f in fields(Scenario))
+CONTROLLER_KEYS = frozenset(f.name for f in fields(ControllerParams))
 
 
 def controller_params(scenario: Scenario, overrides: dict | None = None) -> ControllerParams:
@@ -38,10 +43,30 @@ def controller_params(scenario: Scenario, overrides: dict | None = None) -> Cont
         raise ConfigError(f"controller: {error}") from error
 
 
+def split_settings(settings: Mapping[str, object]) -> tuple[dict, dict]:
+    """KEY=V settings as (Scenario overrides, ControllerParams overrides).
+
+    A key goes to the dataclass that has it, to both when both do (radio_range, robot_radius,
+    max_speed, tick_rate, warmup_ticks), as `swarm-launch --set` gives it to every node.
+    """
+    unknown = sorted(set(settings) - SCENARIO_KEYS - CONTROLLER_KEYS)
+    if unknown:
+        raise ConfigError(
+            f"{unknown[0]}: unknown key; allowed: scenario keys "
+            f"({', '.join(sorted(SCENARIO_KEYS))}) and controller keys "
+            f"({', '.join(sorted(CONTROLLER_KEYS))})"
+        )
+    scenario = {k: v for k, v in settings.items() if k in SCENARIO_KEYS}
+    return scenario, {k: v for k, v in settings.items() if k in CONTROLLER_KEYS}
+
+
 def load_trial(
-    path: str | Path | None, **scenario_overrides: object
+    path: str | Path | None,
+    controller: Mapping[str, object] | None = None,
+    **scenario_overrides: object,
 ) -> tuple[Scenario, ControllerParams]:
-    """Scenario and controller parameters from an optional YAML file plus overrides."""
+    """Scenario and controller parameters from an optional YAML file plus overrides; the
+    `controller` overrides apply after the file's `controller:` mapping."""
     data: dict = {}
     if path is not None:
         try:
@@ -55,12 +80,12 @@ def load_trial(
         raise ConfigError("controller: must be a mapping of parameter names to values")
     data.update({k: v for k, v in scenario_overrides.items() if v is not None})
     scenario = Scenario.from_dict(data)
-    return scenario, controller_params(scenario, overrides)
+    return scenario, controller_params(scenario, {**overrides, **(controller or {})})
 
 
 def add_trial_arguments(ap: argparse.ArgumentParser) -> None:
     """The command-line overrides of a trial's main Scenario keys."""
-    ap.add_argument("--strategy", choices=("base", "leader", "all"))
+    ap.add_argument("--strategy", choices=STRATEGIES)
     ap.add_argument("--robots", type=int)
     ap.add_argument("--leaders", type=int)
     ap.add_argument("--failure-rate", type=float, help="probability per robot per simulated s")

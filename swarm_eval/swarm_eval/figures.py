@@ -1,34 +1,44 @@
-"""The paper's "Relative performance" figure and a summary table, from a `swarm-sweep` CSV.
+"""The paper's "Relative performance" figure and summary tables, from a `swarm-sweep` CSV.
 
 Top panel: ratio_all, the leaders' Steiner tree length at disconnection over (all robots x
 range); bottom panel: ratio_alive, over (live robots x range). Per strategy the median over
 the trials of each failure rate is a bold line, the first to third quartile a translucent
 band; the dashed line is 0.3215, the 3.11-approximation for relay placement.
 
+With `--by KEY` (any configuration key: a --grid key, a Scenario or controller key) the
+trials are also grouped by KEY, which becomes the x axis (one line per strategy and failure
+rate); the table has a row per group. `--compare A,B` (strategies) or `--compare KEY=A,B`
+(values) adds the paired comparison of swarm_eval.comparison.
+
     swarm-figure results.csv --out results     # writes results.png, results.pdf, prints table
+    swarm-figure results.csv --by weight_leader --compare weight_leader=1,2
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
+import yaml
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.ticker import FormatStrFormatter
 
+from swarm_eval.comparison import comparison_table
 from swarm_eval.evaluation import APPROXIMATION_RATIO
-from swarm_eval.sweep import Row, read_results
+from swarm_eval.results import Results, Row, differing_keys, group, load
+from swarm_robot.params import STRATEGIES
 
-STRATEGY_STYLES = {
-    "base": ("Base", "#D55E00", "o"),
-    "leader": ("Leader", "#0072B2", "s"),
-    "all": ("All", "#009E73", "^"),
-}
-"""Label, colour (Okabe-Ito, colour-blind safe) and marker of each strategy."""
+OKABE_ITO = ("#D55E00", "#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
+"""Colour-blind safe colours, one per strategy in STRATEGIES order."""
+STRATEGY_COLOURS = dict(zip(STRATEGIES, OKABE_ITO, strict=False))
+MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+LINESTYLES = ("-", "--", ":", "-.")
 
 PANELS = (
     ("ratio_all", "Steiner length /\n(all robots × range)"),
@@ -46,18 +56,13 @@ STYLE = {
     "ytick.labelsize": 8,
     "lines.linewidth": 2.0,
 }
+AXES = ("strategy", "failure_rate")
+"""What a sweep always varies: every table and figure keeps them apart."""
 
-Cell = tuple[str, float]
-"""(strategy, failure rate)."""
 
-
-def cells(rows: list[Row]) -> dict[Cell, list[Row]]:
-    """Rows grouped by (strategy, failure rate), strategies in paper order, rates ascending."""
-    order = {s: k for k, s in enumerate(STRATEGY_STYLES)}
-    groups: dict[Cell, list[Row]] = {}
-    for row in sorted(rows, key=lambda r: (order.get(r["strategy"], 99), r["failure_rate"])):
-        groups.setdefault((row["strategy"], row["failure_rate"]), []).append(row)
-    return groups
+def axes_of(by: list[str]) -> list[str]:
+    """The grouping keys: strategy, failure rate, then the --by keys."""
+    return list(dict.fromkeys([*AXES, *by]))
 
 
 def quartiles(values: list[float]) -> tuple[float, float, float]:
@@ -66,18 +71,47 @@ def quartiles(values: list[float]) -> tuple[float, float, float]:
     return float(q1), float(median), float(q3)
 
 
-def curves(groups: dict[Cell, list[Row]], column: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per strategy: failure rates (n,) and (3, n) first quartile, median, third quartile."""
-    points: dict[str, list[tuple[float, tuple[float, float, float]]]] = {}
-    for (strategy, rate), members in groups.items():
-        points.setdefault(strategy, []).append((rate, quartiles([row[column] for row in members])))
+def values(rows: list[Row], column: str) -> list[Any]:
+    """The column's values of the rows, without the missing ones."""
+    return [row[column] for row in rows if row[column] is not None]
+
+
+def label(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def pooling_warnings(results: Results, groups: dict[tuple, list[Row]]) -> list[str]:
+    """One warning per group whose rows have more than one configuration."""
+    warnings = []
+    for key, rows in groups.items():
+        configs = {row["config"] for row in rows}
+        if len(configs) > 1:
+            keys = ", ".join(k for k in differing_keys(results, rows) if k not in AXES)
+            warnings.append(
+                f"group {'/'.join(map(label, key))} pools {len(configs)} configurations"
+                + (f" that differ in {keys}: add --by" if keys else " (of unknown difference)")
+            )
+    return warnings
+
+
+Series = dict[tuple, tuple[list[Any], np.ndarray]]
+"""Per line (values of the grouping keys but x): x values (n,) and (3, n) Q1, median, Q3."""
+
+
+def series(groups: dict[tuple, list[Row]], axes: list[str], x: str, column: str) -> Series:
+    """The groups as lines over the key `x`."""
+    at = axes.index(x)
+    points: dict[tuple, list[tuple[Any, tuple[float, float, float]]]] = {}
+    for key, rows in groups.items():
+        line = key[:at] + key[at + 1 :]
+        if values(rows, column):
+            points.setdefault(line, []).append((key[at], quartiles(values(rows, column))))
     return {
-        s: (np.array([p[0] for p in pts]), np.array([p[1] for p in pts]).T)
-        for s, pts in points.items()
+        line: ([p[0] for p in pts], np.array([p[1] for p in pts]).T) for line, pts in points.items()
     }
 
 
-def subtitle(rows: list[Row], groups: dict[Cell, list[Row]]) -> str:
+def subtitle(rows: list[Row], groups: dict[tuple, list[Row]]) -> str:
     """Robots, leaders and trials per point, e.g. '400 robots, 5 leaders, 100 trials per point'."""
 
     def span(values: set[int]) -> str:
@@ -90,22 +124,69 @@ def subtitle(rows: list[Row], groups: dict[Cell, list[Row]]) -> str:
     return f"{robots} robots, {leaders} leaders, {trials} trials per point"
 
 
-def draw(fig: Figure, rows: list[Row]) -> None:
-    """The two panels on `fig`."""
-    groups = cells(rows)
-    axes = fig.subplots(2, 1, sharex=True)
-    for ax, (column, ylabel) in zip(axes, PANELS, strict=True):
-        for strategy, (rates, (q1, median, q3)) in curves(groups, column).items():
-            label, colour, marker = STRATEGY_STYLES.get(strategy, (strategy, "0.4", "x"))
+def positions(xs: list[Any]) -> tuple[Callable[[Any], float], list[Any] | None]:
+    """x coordinates of values: the numbers themselves, else categories 0, 1, ... (their
+    labels are returned for the ticks)."""
+    if all(isinstance(v, int | float) and not isinstance(v, bool) for v in xs):
+        return float, None
+    categories = list(dict.fromkeys(xs))
+    return categories.index, categories
+
+
+def styles(lines: list[tuple], names: list[str]) -> dict[tuple, tuple[str, str, str, str]]:
+    """Per line: label, colour (of its strategy), marker and line style (of the other keys that
+    vary between lines)."""
+    varying = [
+        k
+        for k, name in enumerate(names)
+        if name != "strategy" and len({line[k] for line in lines}) > 1
+    ]
+    rests = list(dict.fromkeys(tuple(line[k] for k in varying) for line in lines))
+    out = {}
+    for line in lines:
+        strategy = line[names.index("strategy")] if "strategy" in names else None
+        index = rests.index(tuple(line[k] for k in varying))
+        parts = [str(strategy).capitalize()] if strategy is not None else []
+        parts += [f"{names[k]} {label(line[k])}" for k in varying]
+        out[line] = (
+            ", ".join(parts),
+            STRATEGY_COLOURS.get(strategy, "0.4"),
+            MARKERS[index % len(MARKERS)],
+            LINESTYLES[index % len(LINESTYLES)],
+        )
+    return out
+
+
+def draw(fig: Figure, results: Results, by: list[str]) -> None:
+    """The two panels on `fig`, over failure rate or the first --by key."""
+    axes, x = axes_of(by), (by[0] if by else "failure_rate")
+    groups = group(results, axes)
+    names = [a for a in axes if a != x]
+    xs = [key[axes.index(x)] for key in groups]
+    place, categories = positions(xs)
+    panels = fig.subplots(2, 1, sharex=True)
+    for ax, (column, ylabel) in zip(panels, PANELS, strict=True):
+        lines = series(groups, axes, x, column)
+        for line, (label_, colour, marker, linestyle) in styles(list(lines), names).items():
+            at, (q1, median, q3) = lines[line]
+            coords = [place(v) for v in at]
             ax.fill_between(
-                rates,
+                coords,
                 q1,
                 q3,
                 facecolor=to_rgba(colour, 0.15),
                 edgecolor=to_rgba(colour, 0.6),
                 linewidth=0.6,
             )
-            ax.plot(rates, median, color=colour, marker=marker, markersize=4, label=label)
+            ax.plot(
+                coords,
+                median,
+                color=colour,
+                marker=marker,
+                linestyle=linestyle,
+                markersize=4,
+                label=label_,
+            )
         ax.axhline(
             APPROXIMATION_RATIO,
             color="0.25",
@@ -116,27 +197,32 @@ def draw(fig: Figure, rows: list[Row]) -> None:
         ax.set_ylabel(ylabel)
         ax.set_ylim(bottom=0)
         ax.grid(True, alpha=0.35, linewidth=0.6)
-    fig.suptitle(f"Relative performance\n{subtitle(rows, groups)}")
+    fig.suptitle(f"Relative performance\n{subtitle(results.rows, groups)}")
     fig.legend(
-        *axes[0].get_legend_handles_labels(),
+        *panels[0].get_legend_handles_labels(),
         loc="outside lower center",
         ncols=2,
         frameon=False,
         handlelength=2.2,
         columnspacing=1.2,
     )
-    axes[1].set_xlabel("Failure rate (probability per robot per simulated s)")
-    axes[1].xaxis.set_major_formatter(FormatStrFormatter("%g"))
+    if x == "failure_rate":
+        panels[1].set_xlabel("Failure rate (probability per robot per simulated s)")
+    else:
+        panels[1].set_xlabel(x)
+    if categories is None:
+        panels[1].xaxis.set_major_formatter(FormatStrFormatter("%g"))
+    else:
+        panels[1].set_xticks(range(len(categories)), [label(c) for c in categories])
 
 
-def performance_figure(csv_path: str | Path, out_stem: str | Path) -> list[Path]:
-    """Draw the figure of a sweep CSV to OUT_STEM.png (dpi 200) and .pdf; the paths."""
-    rows = read_results(csv_path)
-    if not rows:
-        raise ValueError(f"{csv_path}: no trials")
+def performance_figure(results: Results, out_stem: str | Path, by: list[str] = ()) -> list[Path]:
+    """Draw the figure of a sweep's results to OUT_STEM.png (dpi 200) and .pdf; the paths."""
+    if not results.rows:
+        raise ValueError("no trials")
     with matplotlib.rc_context(STYLE):
         fig = Figure(figsize=FIGSIZE, layout="constrained")
-        draw(fig, rows)
+        draw(fig, results, list(by))
         paths = [Path(f"{out_stem}.png"), Path(f"{out_stem}.pdf")]
         for path in paths:
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -144,24 +230,41 @@ def performance_figure(csv_path: str | Path, out_stem: str | Path) -> list[Path]
     return paths
 
 
-def summary_table(csv_path: str | Path) -> str:
-    """Markdown table: per (strategy, failure rate) n, ratio quartiles, t_disconnect, alive."""
+def summary_table(results: Results, by: list[str] = ()) -> str:
+    """Markdown table: per group n, ratio quartiles, t_disconnect, alive (medians)."""
+    axes = axes_of(list(by))
+    extra = axes[len(AXES) :]
     lines = [
-        "| strategy | failure rate (1/s) | n | disconnected | ratio_all median [Q1, Q3] "
+        "| strategy | failure rate (1/s) | "
+        + "".join(f"{key} | " for key in extra)
+        + "n | disconnected | ratio_all median [Q1, Q3] "
         "| ratio_alive median [Q1, Q3] | t_disconnect median (s) | alive median |",
-        "|---|---:|---:|---:|---|---|---:|---:|",
+        "|---|---:|" + "---:|" * len(extra) + "---:|---:|---|---|---:|---:|",
     ]
-    for (strategy, rate), members in cells(read_results(csv_path)).items():
-        ratios = [quartiles([row[c] for row in members]) for c in ("ratio_all", "ratio_alive")]
+    for key, members in group(results, axes).items():
+        ratios = [quartiles(values(members, c)) for c in ("ratio_all", "ratio_alive")]
         q_all, q_alive = (f"{m:.3f} [{a:.3f}, {b:.3f}]" for a, m, b in ratios)
-        t = np.median([row["t_disconnect"] for row in members])
-        alive = np.median([row["alive"] for row in members])
-        disconnected = sum(row["disconnected"] for row in members)
+        t = np.median(values(members, "t_disconnect"))
+        alive = np.median(values(members, "alive"))
+        disconnected = sum(values(members, "disconnected"))
+        cells = " | ".join(label(v) for v in key)
         lines.append(
-            f"| {strategy} | {rate:g} | {len(members)} | {disconnected} | {q_all} "
+            f"| {cells} | {len(members)} | {disconnected} | {q_all} "
             f"| {q_alive} | {t:.1f} | {alive:g} |"
         )
     return "\n".join(lines)
+
+
+def compare_argument(text: str) -> tuple[str, Any, Any]:
+    """argparse type: 'A,B' (two strategies) or 'KEY=A,B' (two values of KEY)."""
+    key, sep, pair = text.rpartition("=")
+    items = pair.split(",")
+    if len(items) != 2 or not all(item.strip() for item in items) or (sep and not key):
+        raise argparse.ArgumentTypeError(f"expected A,B or KEY=A,B, got {text!r}")
+    if not sep:
+        return "strategy", items[0].strip(), items[1].strip()
+    a, b = (yaml.safe_load(item) for item in items)
+    return key.strip(), a, b
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -172,15 +275,36 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("results", type=Path, help="CSV written by swarm-sweep")
     ap.add_argument("--out", type=Path, help="output stem (default: the CSV's path without .csv)")
+    ap.add_argument(
+        "--by",
+        action="append",
+        default=[],
+        metavar="KEY",
+        help="also group by this configuration key, the figure's x axis (repeatable)",
+    )
+    ap.add_argument(
+        "--compare",
+        type=compare_argument,
+        metavar="A,B | KEY=A,B",
+        help="paired comparison over the same seeds of two strategies or two values of KEY",
+    )
+    ap.add_argument("--metric", default="ratio_all", help="column compared (default ratio_all)")
     args = ap.parse_args(argv)
     try:
-        paths = performance_figure(args.results, args.out or args.results.with_suffix(""))
+        results = load(args.results)
+        groups = group(results, axes_of(args.by))
+        for warning in [*results.warnings, *pooling_warnings(results, groups)]:
+            print(f"swarm-figure: warning: {warning}", file=sys.stderr)
+        paths = performance_figure(results, args.out or args.results.with_suffix(""), args.by)
+        for path in paths:
+            print(f"swarm-figure: wrote {path}", file=sys.stderr)
+        print(summary_table(results, args.by))
+        if args.compare:
+            print()
+            print(comparison_table(results, args.compare, axes_of(args.by), args.metric))
     except (OSError, ValueError) as error:
         print(f"swarm-figure: {error}", file=sys.stderr)
         return 2
-    for path in paths:
-        print(f"swarm-figure: wrote {path}", file=sys.stderr)
-    print(summary_table(args.results))
     return 0
 
 

@@ -1,20 +1,27 @@
-"""`swarm-sweep`: the paper's experiment, every (strategy, failure rate, seed) trial, to one CSV.
+"""`swarm-sweep`: every (configuration, seed) trial of an experiment, to one CSV.
+
+The experiment crosses strategies, failure rates, the values of each `--grid KEY=V1,V2,...`
+(any Scenario or ControllerParams key) and seeds (`--seeds 0-9,20`; default `--trials N`,
+seeds 0..N-1, so that every configuration sees the same initial placements).
 
 Trials run in parallel on local worker processes (default: one per core) or, with
 `--scheduler`, on a Dask distributed cluster. Each finished trial is appended to the CSV at
-once (one row of `TrialResult` fields), so an interrupted sweep loses no finished trial: a
-rerun of the same command skips every (strategy, failure_rate, seed, robots, leaders) already
-in the file and runs only the rest. The seed of trial k of every cell is k, so all strategies
-and failure rates see the same initial placements.
+once, with the hash of its full effective configuration (swarm_eval.results; the hashes'
+configurations are in OUT's sidecar `<stem>.configs.json`), so an interrupted sweep loses no
+finished trial: a rerun of the same command skips every trial already in the file and runs
+only the rest, and a changed configuration is a new trial. A lock on OUT keeps a second sweep
+off it. SIGINT (Ctrl-C) and SIGTERM stop the workers and exit 130 / 143; the workers also
+exit by themselves within a second of their sweep being killed.
 
-    swarm-sweep --strategies base,leader,all --failure-rates 0,0.002,0.004,0.006,0.008,0.01 \
-        --trials 20 --out results.csv --plot
+    swarm-sweep --strategies leader,all --failure-rates 0,0.005 --grid weight_leader=1,2 \
+        --seeds 0-9 --out results.csv --plot
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
+import fcntl
+import itertools
 import multiprocessing
 import os
 import resource
@@ -28,103 +35,95 @@ import time
 import uuid
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 from multiprocessing.synchronize import Event as ProcessEvent
 from pathlib import Path
-from typing import Any, TextIO, get_type_hints
+from typing import TextIO
 
-from swarm_eval.config import load_trial
+import yaml
+
+from swarm_eval.config import load_trial, split_settings
 from swarm_eval.engine import Trial, TrialResult
-from swarm_robot.params import ControllerParams
+from swarm_eval.results import (
+    Key,
+    ResultWriter,
+    Row,
+    config_hash,
+    configuration,
+    load,
+    project_version,
+    trial_key,
+    write_configs,
+)
+from swarm_robot.params import STRATEGIES, ControllerParams
 from swarm_world.scenario import ConfigError, Scenario
 
-COLUMNS = tuple(f.name for f in fields(TrialResult))
-"""The CSV header: the TrialResult fields in order."""
-
-_PARSERS: dict[object, Callable[[str], Any]] = {
-    str: str,
-    int: int,
-    float: float,
-    bool: {"True": True, "False": False}.__getitem__,
-    float | None: lambda text: float(text) if text else None,
-}
-_CONVERT = {name: _PARSERS[hint] for name, hint in get_type_hints(TrialResult).items()}
-
-Key = tuple[str, float, int, int, int]
-"""What identifies a trial in the CSV: strategy, failure_rate, seed, robots, leaders."""
-
-Row = dict[str, Any]
-"""A parsed CSV row: TrialResult field names to typed values."""
-
 EXIT_INTERRUPTED = 130
+"""Exit code after Ctrl-C (SIGINT); after SIGTERM it is 143, 128 + the signal number."""
+EXIT_ORPHANED = 3
+"""Exit code of a local worker whose sweep process died."""
+EXIT_BUSY = 75
+"""Exit code when another sweep holds the lock on --out (EX_TEMPFAIL: try again later)."""
+OWN_OPTIONS = {"strategy": "--strategies", "failure_rate": "--failure-rates", "seed": "--seeds"}
+"""Scenario keys that have an option of their own instead of --grid."""
 
 
 class Cancelled(Exception):
     """The sweep was interrupted; this trial stopped before its end."""
 
 
+class Busy(Exception):
+    """Another sweep holds the lock on the results file."""
+
+
 @dataclass(frozen=True)
 class Job:
-    """One trial to run: its scenario and controller parameters."""
+    """One trial to run: its scenario, controller parameters and configuration hash."""
 
     scenario: Scenario
     params: ControllerParams
+    config: str
 
     @property
     def key(self) -> Key:
         s = self.scenario
-        return s.strategy, s.failure_rate, s.seed, s.robots, s.leaders
+        return self.config, s.strategy, s.robots, s.leaders, s.failure_rate, s.seed
 
 
-def row_key(row: Row) -> Key:
-    """The key of a parsed CSV row."""
-    return row["strategy"], row["failure_rate"], row["seed"], row["robots"], row["leaders"]
+class OutputLock:
+    """An exclusive flock on OUT.lock, which names its holder; the kernel releases it when the
+    holder dies, however it dies, and the holder removes the file when it is done."""
 
+    def __init__(self, out: Path, command: str) -> None:
+        self.path = out.with_name(f"{out.name}.lock")
+        self.command = command
+        self.fd = -1
 
-# --- the results file ------------------------------------------------------------------------
+    def __enter__(self) -> OutputLock:
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError as error:
+                holder = os.read(fd, 4096).decode(errors="replace").strip()
+                os.close(fd)
+                out = self.path.with_suffix("")
+                raise Busy(f"{out} is in use by another sweep: {holder}") from error
+            try:
+                if os.stat(self.path).st_ino == os.fstat(fd).st_ino:
+                    break
+            except FileNotFoundError:
+                pass
+            os.close(fd)  # its holder removed the file after we opened it: lock the new one
+        os.ftruncate(fd, 0)
+        started = time.strftime("%Y-%m-%d %H:%M:%S %Z")
+        os.write(fd, f"pid {os.getpid()}, started {started}: {self.command}\n".encode())
+        self.fd = fd
+        return self
 
-
-def read_results(path: str | Path) -> list[Row]:
-    """The rows of a sweep CSV, typed like TrialResult; ValueError if it is not one."""
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        if tuple(reader.fieldnames or ()) != COLUMNS:
-            raise ValueError(f"{path}: header is not the sweep's ({','.join(COLUMNS)})")
-        try:
-            return [{k: _CONVERT[k](v) for k, v in row.items()} for row in reader]
-        except (KeyError, TypeError, ValueError) as error:
-            raise ValueError(f"{path}: line {reader.line_num} is malformed ({error!r})") from error
-
-
-def prepare_output(path: Path) -> list[Row]:
-    """The rows already in `path` (none if new); drops an incomplete last line first."""
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        return []
-    data = path.read_bytes()
-    if data and not data.endswith(b"\n"):
-        log(f"dropping the incomplete last line of {path}")
-        with open(path, "r+b") as f:
-            f.truncate(data.rfind(b"\n") + 1)
-    return read_results(path) if path.stat().st_size else []
-
-
-class ResultWriter:
-    """Appends one row per trial and flushes it to disk at once; the header if the file is new."""
-
-    def __init__(self, path: Path) -> None:
-        self.file = open(path, "a", newline="")
-        self.writer = csv.DictWriter(self.file, COLUMNS, lineterminator="\n")
-        if self.file.tell() == 0:
-            self.writer.writeheader()
-            self.file.flush()
-
-    def write(self, result: TrialResult) -> None:
-        self.writer.writerow(asdict(result))
-        self.file.flush()
-
-    def close(self) -> None:
-        self.file.close()
+    def __exit__(self, *_: object) -> None:
+        self.path.unlink(missing_ok=True)
+        os.close(self.fd)
 
 
 # --- running trials ----------------------------------------------------------------------------
@@ -132,11 +131,21 @@ class ResultWriter:
 _cancel_event: ProcessEvent | None = None
 
 
-def _init_local_worker(cancel: ProcessEvent) -> None:
-    """Local worker setup: Ctrl-C is the parent's business; the parent's stop flag."""
+def _init_local_worker(cancel: ProcessEvent, sweep: int) -> None:
+    """Local worker setup: signals are the sweep's business (it stops the workers through
+    `cancel`); a watchdog ends the worker when the sweep process is gone (SIGKILL)."""
     global _cancel_event
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _cancel_event = cancel
+    threading.Thread(target=_exit_with, args=(sweep,), daemon=True).start()
+
+
+def _exit_with(sweep: int, period: float = 0.5) -> None:
+    """Exit this process once its parent `sweep` is gone (it was re-parented)."""
+    while os.getppid() == sweep:
+        time.sleep(period)
+    os._exit(EXIT_ORPHANED)
 
 
 def _check_local_cancel(_trial: Trial) -> None:
@@ -179,14 +188,17 @@ class LocalPool:
         context = multiprocessing.get_context("spawn")
         self.cancel = context.Event()
         self.executor = ProcessPoolExecutor(
-            workers, mp_context=context, initializer=_init_local_worker, initargs=(self.cancel,)
+            workers,
+            mp_context=context,
+            initializer=_init_local_worker,
+            initargs=(self.cancel, os.getpid()),
         )
         self.description = f"{workers} local worker process{'es' if workers > 1 else ''}"
 
-    def results(self, jobs: list[Job]) -> Iterator[TrialResult]:
-        futures = [self.executor.submit(run_local_job, job) for job in jobs]
+    def results(self, jobs: list[Job]) -> Iterator[tuple[Job, TrialResult]]:
+        futures = {self.executor.submit(run_local_job, job): job for job in jobs}
         for future in as_completed(futures):
-            yield future.result()
+            yield futures[future], future.result()
 
     def __enter__(self) -> LocalPool:
         return self
@@ -209,14 +221,15 @@ class DaskPool:
         threads = sum(self.client.nthreads().values())
         self.description = f"the Dask cluster at {address} ({threads} worker threads)"
 
-    def results(self, jobs: list[Job]) -> Iterator[TrialResult]:
+    def results(self, jobs: list[Job]) -> Iterator[tuple[Job, TrialResult]]:
         from dask.distributed import as_completed as dask_as_completed
 
         self.futures = [
             self.client.submit(run_dask_job, job, self.cancel.name, pure=False) for job in jobs
         ]
+        by_key = {future.key: job for future, job in zip(self.futures, jobs, strict=True)}
         for future in dask_as_completed(self.futures):
-            yield future.result()
+            yield by_key[future.key], future.result()
 
     def __enter__(self) -> DaskPool:
         return self
@@ -352,6 +365,38 @@ def positive_int(text: str) -> int:
     return value
 
 
+def seed_list(text: str) -> list[int]:
+    """argparse type: seeds as ranges and single seeds, '0-9,20,25-29' (ranges inclusive)."""
+    seeds: list[int] = []
+    for item in (part.strip() for part in text.split(",")):
+        low, dash, high = item.partition("-")
+        try:
+            first, last = int(low), int(high if dash else low)
+        except ValueError:
+            first, last = 0, -1
+        if not 0 <= first <= last:
+            raise argparse.ArgumentTypeError(
+                f"seeds are integers >= 0 and ranges A-B with A <= B, e.g. 0-9,20; got {item!r}"
+            )
+        seeds.extend(range(first, last + 1))
+    return list(dict.fromkeys(seeds))
+
+
+def grid_axis(text: str) -> tuple[str, list]:
+    """argparse type: KEY=V1,V2,... with values read as YAML scalars (1.5, true, radial)."""
+    key, sep, values = text.partition("=")
+    key = key.strip()
+    if not sep or not key or not values.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=V1,V2,..., got {text!r}")
+    if key in OWN_OPTIONS:
+        raise argparse.ArgumentTypeError(f"{key}: use {OWN_OPTIONS[key]} instead of --grid")
+    try:
+        parsed = [yaml.safe_load(v) for v in values.split(",") if v.strip()]
+    except yaml.YAMLError as error:
+        raise argparse.ArgumentTypeError(f"{text!r}: {error}") from error
+    return key, list(dict.fromkeys(parsed))
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         prog="swarm-sweep",
@@ -361,8 +406,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--strategies",
         type=comma_list(str),
-        default=["base", "leader", "all"],
-        help="comma-separated, of base,leader,all (default: all three)",
+        default=list(STRATEGIES),
+        help=f"comma-separated, of {','.join(STRATEGIES)} (default: all of them)",
     )
     ap.add_argument(
         "--failure-rates",
@@ -371,7 +416,20 @@ def parser() -> argparse.ArgumentParser:
         help="comma-separated probabilities per robot per simulated s (default: 0,0.002,...,0.01)",
     )
     ap.add_argument(
-        "--trials", type=positive_int, default=10, help="trials per cell, seeds 0..N-1 (default 10)"
+        "--grid",
+        type=grid_axis,
+        action="append",
+        default=[],
+        metavar="KEY=V1,V2,...",
+        help="also cross these values of a Scenario or controller key (repeatable), "
+        "e.g. --grid weight_leader=1,1.5,2 --grid use_density=true,false",
+    )
+    seeds = ap.add_mutually_exclusive_group()
+    seeds.add_argument(
+        "--trials", type=positive_int, help="trials per configuration, seeds 0..N-1 (default 10)"
+    )
+    seeds.add_argument(
+        "--seeds", type=seed_list, help="the seeds of every configuration, e.g. 0-9,20,25-29"
     )
     ap.add_argument("--robots", type=int, help="robots per trial (default: config or 400)")
     ap.add_argument("--leaders", type=int, help="leaders per trial (default: config or 5)")
@@ -381,9 +439,8 @@ def parser() -> argparse.ArgumentParser:
         "--out",
         type=Path,
         default=Path("results.csv"),
-        help="results CSV, appended to and resumed from: trials are matched by "
-        "strategy, failure_rate, seed, robots and leaders, so use a new file "
-        "for other settings (default results.csv)",
+        help="results CSV, appended to and resumed from (trials are matched by their full "
+        "configuration and seed); configurations in its .configs.json (default results.csv)",
     )
     ap.add_argument(
         "--workers",
@@ -404,24 +461,57 @@ def parser() -> argparse.ArgumentParser:
     return ap
 
 
+def grid_points(args: argparse.Namespace) -> list[dict[str, object]]:
+    """Every combination of the --grid values, as KEY: value settings."""
+    keys = [key for key, _ in args.grid]
+    twice = sorted({key for key in keys if keys.count(key) > 1})
+    if twice:
+        raise ConfigError(f"--grid {twice[0]}: given twice")
+    given = {"robots": args.robots, "leaders": args.leaders, "max_time": args.max_time}
+    both = [key for key in keys if given.get(key) is not None]
+    if both:
+        raise ConfigError(f"--grid {both[0]}: also given as --{both[0].replace('_', '-')}")
+    axes = itertools.product(*(values for _, values in args.grid))
+    return [dict(zip(keys, values, strict=True)) for values in axes]
+
+
 def plan(args: argparse.Namespace) -> list[Job]:
-    """Every trial of the sweep, seed-major so that early results cover all cells."""
-    bases = {
-        s: load_trial(
-            args.config,
-            strategy=s,
-            robots=args.robots,
-            leaders=args.leaders,
-            max_time=args.max_time,
-        )
-        for s in args.strategies
-    }
-    return [
-        Job(scenario.replace(failure_rate=rate, seed=seed), params)
-        for seed in range(args.trials)
+    """Every trial of the sweep, seed-major so that early results cover all configurations;
+    configurations that coincide (e.g. --grid weight_leader=1,1.0) once."""
+    given = {"robots": args.robots, "leaders": args.leaders, "max_time": args.max_time}
+    bases = []
+    for point in grid_points(args):
+        world, controller = split_settings(point)
+        for strategy in args.strategies:
+            overrides = {**given, **world, "strategy": strategy}
+            bases.append(load_trial(args.config, controller=controller, **overrides))
+    configs = [
+        (scenario.replace(failure_rate=rate), params)
+        for scenario, params in bases
         for rate in args.failure_rates
-        for scenario, params in bases.values()
     ]
+    hashes = [config_hash(configuration(*config)) for config in configs]
+    jobs = {}
+    for seed in seeds_of(args):
+        for (scenario, params), digest in zip(configs, hashes, strict=True):
+            job = Job(scenario.replace(seed=seed), params, digest)
+            jobs.setdefault(job.key, job)
+    return list(jobs.values())
+
+
+def seeds_of(args: argparse.Namespace) -> list[int]:
+    return args.seeds if args.seeds is not None else list(range(args.trials or 10))
+
+
+def dimensions(args: argparse.Namespace) -> str:
+    """'2 strategies x 2 failure rates x 3 weight_leader x 10 seeds'."""
+    factors = [
+        f"{len(args.strategies)} strategies",
+        f"{len(args.failure_rates)} failure rates",
+        *(f"{len(values)} {key}" for key, values in args.grid),
+        f"{len(seeds_of(args))} seeds",
+    ]
+    return " x ".join(factors)
 
 
 def open_pool(args: argparse.Namespace, jobs: int) -> LocalPool | DaskPool:
@@ -429,6 +519,32 @@ def open_pool(args: argparse.Namespace, jobs: int) -> LocalPool | DaskPool:
     if args.scheduler:
         return DaskPool(args.scheduler)
     return LocalPool(min(args.workers, jobs))
+
+
+class StopSignals:
+    """While active, SIGINT and SIGTERM raise KeyboardInterrupt in the main thread (even when
+    started with SIGINT ignored, e.g. in the background of a script); `code` is then 128 + the
+    first signal's number. Later signals are ignored while the sweep stops its workers."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.code = EXIT_INTERRUPTED
+        self.previous: dict[int, object] = {}
+
+    def _handle(self, signum: int, _frame: object) -> None:
+        for sig in self.SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+        self.code = 128 + signum
+        raise KeyboardInterrupt
+
+    def __enter__(self) -> StopSignals:
+        self.previous = {sig: signal.signal(sig, self._handle) for sig in self.SIGNALS}
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
 
 
 def run(jobs: list[Job], previous: list[Row], args: argparse.Namespace, argv: list[str]) -> int:
@@ -442,20 +558,20 @@ def run(jobs: list[Job], previous: list[Row], args: argparse.Namespace, argv: li
     except OSError as error:
         log(f"cannot reach the Dask scheduler {args.scheduler}: {error}")
         return 1
+    configs = len({job.config for job in jobs} | {row["config"] for row in previous})
     log(
-        f"{total} trials ({len(args.strategies)} strategies x {len(args.failure_rates)} "
-        f"failure rates x {args.trials} seeds): {len(previous)} already in {args.out}, "
-        f"{len(jobs)} to run on {pool.description}"
+        f"{total} trials of {configs} configurations ({dimensions(args)}): "
+        f"{len(previous)} already in {args.out}, {len(jobs)} to run on {pool.description}"
     )
+    version = project_version()
     writer = ResultWriter(args.out)
     start, cpu_start = time.monotonic(), children_cpu_s()
     progress = Progress(total, previous, args.strategies)
-    # Ctrl-C even when started with SIGINT ignored (e.g. in the background of a script).
-    handler = signal.signal(signal.SIGINT, signal.default_int_handler)
+    stop = StopSignals()
     try:
-        with progress, pool:
-            for result in pool.results(jobs):
-                writer.write(result)
+        with stop, progress, pool:
+            for job, result in pool.results(jobs):
+                writer.write(result, job.config, version)
                 progress.add(result)
     except KeyboardInterrupt:
         log(
@@ -463,14 +579,14 @@ def run(jobs: list[Job], previous: list[Row], args: argparse.Namespace, argv: li
             f"({progress.new} from this run). To resume, run the same command again:\n  "
             + shlex.join(["swarm-sweep", *argv])
         )
-        return EXIT_INTERRUPTED
+        return stop.code
     finally:
-        signal.signal(signal.SIGINT, handler)
         writer.close()
     wall = max(time.monotonic() - start, 1e-9)
     log(
         f"done: {len(jobs)} trials in {clock(wall)} ({3600 * len(jobs) / wall:.0f} trials/h)"
-        f"{cpu_summary(pool, len(jobs), children_cpu_s() - cpu_start)}; {total} in {args.out}"
+        f"{cpu_summary(pool, len(jobs), children_cpu_s() - cpu_start)}; "
+        f"{total} trials of {configs} configurations in {args.out}"
     )
     return 0
 
@@ -487,9 +603,10 @@ def plot(path: Path) -> None:
     """The performance figure next to the CSV and the summary table on stdout."""
     from swarm_eval.figures import performance_figure, summary_table
 
-    for written in performance_figure(path, path.with_suffix("")):
+    results = load(path)
+    for written in performance_figure(results, path.with_suffix("")):
         log(f"wrote {written}")
-    print(summary_table(path))
+    print(summary_table(results))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -497,23 +614,39 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         jobs = plan(args)
-        previous = prepare_output(args.out)
-    except (ConfigError, ValueError) as error:
-        print(f"swarm-sweep: {error}", file=sys.stderr)
+    except ConfigError as error:
+        log(str(error))
         return 2
-    keys = {job.key for job in jobs}
-    previous = [row for row in previous if row_key(row) in keys]
-    done = {row_key(row) for row in previous}
-    todo = [job for job in jobs if job.key not in done]
-    if todo:
-        code = run(todo, previous, args, argv)
-        if code:
-            return code
-    else:
-        log(f"nothing to do: all {len(jobs)} trials are in {args.out}")
-    if args.plot:
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with OutputLock(args.out, shlex.join(["swarm-sweep", *argv])):
+            code = sweep(jobs, args, argv)
+    except Busy as error:
+        log(f"{error}; wait for it to finish or choose another --out")
+        return EXIT_BUSY
+    if code == 0 and args.plot:
         plot(args.out)
-    return 0
+    return code
+
+
+def sweep(jobs: list[Job], args: argparse.Namespace, argv: list[str]) -> int:
+    """Under the lock: record the configurations, then run every trial not yet in OUT."""
+    try:
+        results = load(args.out) if args.out.exists() else None
+    except (OSError, ValueError) as error:
+        log(str(error))
+        return 2
+    for warning in results.warnings if results else ():
+        log(f"warning: {warning}")
+    write_configs(args.out, {job.config: configuration(job.scenario, job.params) for job in jobs})
+    planned = {job.key for job in jobs}
+    previous = [row for row in results.rows if trial_key(row) in planned] if results else []
+    done = {trial_key(row) for row in previous}
+    todo = [job for job in jobs if job.key not in done]
+    if not todo:
+        log(f"nothing to do: all {len(jobs)} trials are in {args.out}")
+        return 0
+    return run(todo, previous, args, argv)
 
 
 if __name__ == "__main__":
