@@ -505,11 +505,15 @@ def seeds_of(args: argparse.Namespace) -> list[int]:
 
 def dimensions(args: argparse.Namespace) -> str:
     """'2 strategies x 2 failure rates x 3 weight_leader x 10 seeds'."""
+
+    def count(n: int, singular: str, plural: str) -> str:
+        return f"{n} {singular if n == 1 else plural}"
+
     factors = [
-        f"{len(args.strategies)} strategies",
-        f"{len(args.failure_rates)} failure rates",
+        count(len(args.strategies), "strategy", "strategies"),
+        count(len(args.failure_rates), "failure rate", "failure rates"),
         *(f"{len(values)} {key}" for key, values in args.grid),
-        f"{len(seeds_of(args))} seeds",
+        count(len(seeds_of(args)), "seed", "seeds"),
     ]
     return " x ".join(factors)
 
