@@ -176,7 +176,9 @@ def start_sweep(argv: list[str]) -> subprocess.Popen:
     """The installed swarm-sweep command, as a user starts it."""
     command = shutil.which("swarm-sweep")
     assert command, "swarm-sweep is not on PATH: source env.sh"
-    return subprocess.Popen([command, *argv], stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [command, *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
 def test_grid_sweep_resumes_after_ctrl_c(tmp_path: Path) -> None:
@@ -195,9 +197,11 @@ def test_grid_sweep_resumes_after_ctrl_c(tmp_path: Path) -> None:
     done = rows_of(out)
     assert 1 <= len(done) < 12 and text.endswith("\n")
 
-    again = start_sweep(grid_argv(out))
-    _, stderr = again.communicate(timeout=300)
+    again = start_sweep([*grid_argv(out), "--plot"])
+    table, stderr = again.communicate(timeout=300)
     assert again.returncode == 0, stderr
+    assert table.startswith("| strategy | failure rate (1/s) | weight_leader | use_density | n |")
+    assert len(table.splitlines()) == 2 + 4 and out.with_suffix(".png").exists()
     assert f"{len(done)} already in" in stderr and f"{12 - len(done)} to run" in stderr
     assert out.read_text().startswith(text)
     rows = rows_of(out)

@@ -456,7 +456,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument(
         "--plot",
         action="store_true",
-        help="draw the performance figure (OUT stem .png/.pdf) and print the table",
+        help="draw the performance figure (OUT stem .png/.pdf; over the first --grid key if "
+        "any) and print the table (grouped by the --grid keys)",
     )
     return ap
 
@@ -603,14 +604,15 @@ def cpu_summary(pool: LocalPool | DaskPool, trials: int, cpu: float) -> str:
     return f", worker CPU {clock(cpu)} ({3600 * trials / cpu:.0f} trials per core-hour)"
 
 
-def plot(path: Path) -> None:
-    """The performance figure next to the CSV and the summary table on stdout."""
+def plot(path: Path, by: list[str]) -> None:
+    """The performance figure next to the CSV (over the first grid key, if any, else the
+    failure rate) and the summary table on stdout."""
     from swarm_eval.figures import performance_figure, summary_table
 
     results = load(path)
-    for written in performance_figure(results, path.with_suffix("")):
+    for written in performance_figure(results, path.with_suffix(""), by):
         log(f"wrote {written}")
-    print(summary_table(results))
+    print(summary_table(results, by))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -629,7 +631,7 @@ def main(argv: list[str] | None = None) -> int:
         log(f"{error}; wait for it to finish or choose another --out")
         return EXIT_BUSY
     if code == 0 and args.plot:
-        plot(args.out)
+        plot(args.out, [key for key, _ in args.grid])
     return code
 
 
