@@ -248,3 +248,17 @@ def test_compare_two_strategies(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert [r[0] for r in compared] == ["| 0", "| 0.005", "| 0.01"]
     for row in compared:
         assert row[1] == "5" and 0.02 < float(row[4].split(" ")[0]) < 0.08, row
+
+
+def test_readme_experiment_tables_are_the_committed_results() -> None:
+    readme = (REPO / "README.md").read_text()
+    loaded = results.load(REPO / "docs" / "results_ablation.csv")
+    assert not loaded.warnings and len(loaded.rows) == 32 and len(loaded.configs) == 4
+    by = ["weight_leader", "use_density"]
+    for line in figures.summary_table(loaded, by).splitlines():
+        assert line in readme
+    compared = comparison.comparison_table(
+        loaded, ("weight_leader", 1, 2), figures.axes_of(by), "ratio_all"
+    )
+    for line in compared.splitlines()[2:]:
+        assert line in readme

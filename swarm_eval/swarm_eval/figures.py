@@ -37,6 +37,12 @@ from swarm_robot.params import STRATEGIES
 OKABE_ITO = ("#D55E00", "#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
 """Colour-blind safe colours, one per strategy in STRATEGIES order."""
 STRATEGY_COLOURS = dict(zip(STRATEGIES, OKABE_ITO, strict=False))
+
+
+def colour(strategy: object) -> str:
+    return STRATEGY_COLOURS.get(strategy, "0.4")
+
+
 MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 LINESTYLES = ("-", "--", ":", "-.")
 
@@ -134,14 +140,15 @@ def positions(xs: list[Any]) -> tuple[Callable[[Any], float], list[Any] | None]:
 
 
 def styles(lines: list[tuple], names: list[str]) -> dict[tuple, tuple[str, str, str, str]]:
-    """Per line: label, colour (of its strategy), marker and line style (of the other keys that
-    vary between lines)."""
+    """Per line: label, colour (of its strategy; of the other keys that vary between lines when
+    there is one strategy), marker and line style (of those other keys)."""
     varying = [
         k
         for k, name in enumerate(names)
         if name != "strategy" and len({line[k] for line in lines}) > 1
     ]
     rests = list(dict.fromkeys(tuple(line[k] for k in varying) for line in lines))
+    strategies = {line[names.index("strategy")] for line in lines} if "strategy" in names else ()
     out = {}
     for line in lines:
         strategy = line[names.index("strategy")] if "strategy" in names else None
@@ -150,7 +157,7 @@ def styles(lines: list[tuple], names: list[str]) -> dict[tuple, tuple[str, str, 
         parts += [f"{names[k]} {label(line[k])}" for k in varying]
         out[line] = (
             ", ".join(parts),
-            STRATEGY_COLOURS.get(strategy, "0.4"),
+            colour(strategy) if len(strategies) > 1 or not varying else OKABE_ITO[index % 7],
             MARKERS[index % len(MARKERS)],
             LINESTYLES[index % len(LINESTYLES)],
         )
