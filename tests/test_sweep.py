@@ -112,9 +112,10 @@ def test_sweep_writes_one_row_per_trial_and_resumes(
     assert "nothing to do" in capsys.readouterr().err
 
     kept = [lines[0], *lines[1:8:2], *lines[8:]]
-    out.write_text("".join(kept))
+    out.write_text("".join(kept) + lines[2][:25])
     assert sweep.main(sweep_argv(out, config)) == 0
     err = capsys.readouterr().err
+    assert "ignoring the incomplete last line" in err
     assert "5 already in" in err
     assert re.search(r"done: 3 trials .* worker CPU [\d:]+ \(\d+ trials per core-hour\)", err)
     after = out.read_text().splitlines(keepends=True)

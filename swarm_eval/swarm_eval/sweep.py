@@ -131,19 +131,19 @@ class OutputLock:
 _cancel_event: ProcessEvent | None = None
 
 
-def _init_local_worker(cancel: ProcessEvent, sweep: int) -> None:
+def _init_local_worker(cancel: ProcessEvent, parent: int) -> None:
     """Local worker setup: signals are the sweep's business (it stops the workers through
     `cancel`); a watchdog ends the worker when the sweep process is gone (SIGKILL)."""
     global _cancel_event
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     _cancel_event = cancel
-    threading.Thread(target=_exit_with, args=(sweep,), daemon=True).start()
+    threading.Thread(target=_exit_with, args=(parent,), daemon=True).start()
 
 
-def _exit_with(sweep: int, period: float = 0.5) -> None:
-    """Exit this process once its parent `sweep` is gone (it was re-parented)."""
-    while os.getppid() == sweep:
+def _exit_with(parent: int, period: float = 0.5) -> None:
+    """Exit this process once `parent` is gone (it was re-parented)."""
+    while os.getppid() == parent:
         time.sleep(period)
     os._exit(EXIT_ORPHANED)
 
