@@ -287,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
         action="append",
         default=[],
         metavar="KEY",
-        help="also group by this configuration key, the figure's x axis (repeatable)",
+        help="also group by this configuration key (repeatable; the first is the x axis)",
     )
     ap.add_argument(
         "--compare",

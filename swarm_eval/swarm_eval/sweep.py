@@ -1,4 +1,4 @@
-"""`swarm-sweep`: every (configuration, seed) trial of an experiment, to one CSV.
+r"""`swarm-sweep`: every (configuration, seed) trial of an experiment, to one CSV.
 
 The experiment crosses strategies, failure rates, the values of each `--grid KEY=V1,V2,...`
 (any Scenario or ControllerParams key) and seeds (`--seeds 0-9,20`; default `--trials N`,
