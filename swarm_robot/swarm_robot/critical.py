@@ -3,7 +3,7 @@
 Robot r's link to neighbour j is *critical* when no other neighbour k of r is a neighbour of
 j as far as r can tell, i.e. no triangle r-j-k closes,
 
-    critical(r, j)  <=>  leader(j)  or  for all k in N_r \\ {j}: |q_k - q_j| >= s R,
+    critical(r, j)  <=>  leader(j)  or  for all k in N_r other than j: |q_k - q_j| >= s R,
 
 (s = critical_share, R = radio range; a link to a leader always counts, so that a leader is
 never left on one thread). A critical link longer than c R (c = critical_slack) is *tense* and

@@ -1,7 +1,8 @@
 """`swarm-render`: pictures of a swarm, from a recorded bag or from the headless engine.
 
     swarm-render BAG [--times 10,30,60] [--out DIR] [--gif | --mp4] [--fps 15] [--every N]
-    swarm-render --comparison OUT [--robots 400] [--leaders 5] [--times 10,20,40,70] [--seed 0]
+    swarm-render --comparison OUT [--strategies base,leader,all] [--robots 400] [--leaders 5]
+                 [--times 10,20,40,70] [--seed 0]
 
 From a bag (recorded by `recorder`): a PNG snapshot per requested sim time (the nearest
 recorded tick; default: first, middle and last tick) and an animation of the run, a GIF or an
@@ -10,8 +11,9 @@ most 150 frames), written to `--out` (default BAG_render/ next to the bag). The 
 the disconnection report: its last frame shows the leaders' Steiner tree (the evaluation's
 yardstick) and is held for a second.
 
-`--comparison OUT` runs the three strategies base, leader and all on the same scenario in the
-headless engine and draws them side by side at the given sim times: OUT.png and OUT.pdf.
+`--comparison OUT` runs strategies (default the paper's base, leader and all) on the same
+scenario in the headless engine and draws them side by side at the given sim times: OUT.png
+and OUT.pdf.
 """
 
 from __future__ import annotations
@@ -20,10 +22,11 @@ import argparse
 import sys
 from pathlib import Path
 
-from swarm_eval.pictures.comparison import COMPARISON_TIMES, comparison_figure
+from swarm_eval.pictures.comparison import COMPARISON_TIMES, PAPER_STRATEGIES, comparison_figure
 from swarm_eval.pictures.drawing import animation_frames, frame_images, write_snapshots
 from swarm_eval.pictures.recorded import Run, read_run
 from swarm_eval.pictures.video import write_gif, write_mp4
+from swarm_robot.params import STRATEGIES
 
 
 def write_animation(run: Run, out: Path, fps: int, every: int | None, mp4: bool) -> Path:
@@ -69,6 +72,16 @@ def _positive(text: str) -> int:
     return value
 
 
+def _strategies(text: str) -> tuple[str, ...]:
+    names = tuple(name.strip() for name in text.split(",") if name.strip())
+    unknown = [name for name in names if name not in STRATEGIES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown strategy {', '.join(unknown) or '(none)'}; one of {', '.join(STRATEGIES)}"
+        )
+    return names
+
+
 def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
     """The command line of `swarm-render`; exactly one of BAG and --comparison."""
     parser = argparse.ArgumentParser(
@@ -81,7 +94,13 @@ def parse_arguments(argv: list[str] | None) -> argparse.Namespace:
         "--comparison",
         type=Path,
         metavar="OUT",
-        help="instead of a bag: base/leader/all side by side -> OUT.png, OUT.pdf",
+        help="instead of a bag: strategies side by side -> OUT.png, OUT.pdf",
+    )
+    parser.add_argument(
+        "--strategies",
+        type=_strategies,
+        default=PAPER_STRATEGIES,
+        help="comparison: strategies, comma separated (default base,leader,all)",
     )
     parser.add_argument("--times", type=_times, help="sim times (s), comma separated")
     parser.add_argument("--out", type=Path, help="output directory (default BAG_render)")
@@ -105,7 +124,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.comparison is not None:
             times = tuple(args.times or COMPARISON_TIMES)
-            paths = comparison_figure(args.comparison, args.robots, args.leaders, times, args.seed)
+            paths = comparison_figure(
+                args.comparison, args.robots, args.leaders, times, args.seed, args.strategies
+            )
         else:
             paths = render_bag(args.bag, args.out, args.times, args.fps, args.every, args.mp4)
     except (OSError, RuntimeError, ValueError) as error:

@@ -1,7 +1,8 @@
-"""The three strategies side by side on one placement, run headless (`--comparison`).
+"""Strategies side by side on one placement, run headless (`--comparison`).
 
-Base, Leader and All run on the same scenario in the headless engine (in parallel processes)
-and are drawn side by side at the given sim times, like the paper's comparison figure. A
+The strategies (by default the paper's Base, Leader and All) run on the same scenario in the
+headless engine (in parallel processes) and are drawn side by side at the given sim times,
+like the paper's comparison figure. A
 strategy that has disconnected by a time shows its last frame, marked 'disconnected at T',
 with the leaders' Steiner tree.
 """
@@ -19,7 +20,7 @@ from swarm_eval.engine import Trial
 from swarm_eval.pictures.drawing import draw_snapshot, legend_handles
 from swarm_eval.pictures.snapshot import Snapshot, Steiner, leader_steiner
 
-STRATEGIES = {"base": "Base", "leader": "Leader", "all": "All"}
+PAPER_STRATEGIES = ("base", "leader", "all")
 PANEL_SIZE = 3.2  # inches per panel
 COMPARISON_DPI = 150
 COMPARISON_TIMES = (10.0, 20.0, 40.0, 70.0)
@@ -67,8 +68,8 @@ def capture_strategy(
 
 def _panel_title(strategy: str, shot: Snapshot, time: float) -> str:
     if shot.steiner is None:
-        return f"{STRATEGIES[strategy]}: t = {time:g} s"
-    return f"{STRATEGIES[strategy]}: {shot.note}\nSteiner tree {shot.steiner[1].length:.1f} m"
+        return f"{strategy.capitalize()}: t = {time:g} s"
+    return f"{strategy.capitalize()}: {shot.note}\nSteiner tree {shot.steiner[1].length:.1f} m"
 
 
 def comparison_figure(
@@ -77,24 +78,25 @@ def comparison_figure(
     leaders: int = 5,
     times: tuple[float, ...] = COMPARISON_TIMES,
     seed: int = 0,
+    strategies: tuple[str, ...] = PAPER_STRATEGIES,
 ) -> list[Path]:
-    """The three strategies side by side (rows) at the sim times in s (columns): OUT.png and
+    """The strategies side by side (rows) at the sim times in s (columns): OUT.png and
     OUT.pdf; returns their paths."""
     scenario, _ = load_trial(None, robots=robots, leaders=leaders)
     ticks = sorted({int(round(t * scenario.tick_rate)) for t in times})
     max_time = ticks[-1] / scenario.tick_rate + 1.0
-    with ProcessPoolExecutor(max_workers=len(STRATEGIES)) as pool:
+    with ProcessPoolExecutor(max_workers=len(strategies)) as pool:
         jobs = {
             s: pool.submit(capture_strategy, s, robots, leaders, ticks, seed, max_time)
-            for s in STRATEGIES
+            for s in strategies
         }
         rows = {s: job.result() for s, job in jobs.items()}
     fig = Figure(
-        figsize=(PANEL_SIZE * len(ticks), PANEL_SIZE * len(STRATEGIES) + 0.8),
+        figsize=(PANEL_SIZE * len(ticks), PANEL_SIZE * len(strategies) + 0.8),
         dpi=COMPARISON_DPI,
         layout="constrained",
     )
-    axes = fig.subplots(len(STRATEGIES), len(ticks), squeeze=False)
+    axes = fig.subplots(len(strategies), len(ticks), squeeze=False)
     for row, (strategy, shots) in enumerate(rows.items()):
         for col, shot in enumerate(shots):
             ax = axes[row][col]
