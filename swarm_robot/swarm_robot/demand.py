@@ -7,6 +7,10 @@ through robots that hold a critical link themselves (a thin chain can only pass 
     D(r) = 1 if r is tense, else g_r max_{n in N_r} D(n),  g_r = g_c if r holds a critical
     link, else g                                              (D(n): n's broadcast, <= 1),
 
+g = 0.9 and g_c = 1: a thin arm passes the request on undiminished to the thick part behind
+it, however long the arm is (with g_c = g a request faded to 0.9^30 = 0.04 on its way down a
+30-robot arm, and the trunk's spare robots never came),
+
 and a robot that holds no critical link and has no leader neighbour, so that it can leave
 its place without cutting anything, moves toward its neighbour of highest demand,
 

@@ -109,7 +109,7 @@ class ControllerParams:
     critical_gain: float = 0.5
     critical_cap: float = 1.0
     demand_decay: float = 0.9
-    demand_chain_decay: float = 0.9
+    demand_chain_decay: float = 1.0
     weight_demand: float = 0.5
     use_leader: bool = True
     use_thickness: bool = True
