@@ -7,169 +7,252 @@ The model is symmetric; links are reported as directed pairs, both directions pr
 One implementation serves the world (what robots sense) and the evaluator (whether the
 global communication graph is connected).
 
-Exact candidate pruning, for link ``(i, j)`` seen from ``i`` (bearing ``theta``):
-a blocker ``k`` lies within ``robot_radius`` of a point of the segment, so
-``|p_k - p_i| < |p_j - p_i| + robot_radius`` (all blockers are in the KD-tree query at
-``radio_range + robot_radius``), and, if ``rho = |p_k - p_i| > robot_radius``, its bearing
-differs from ``theta`` by less than ``asin(robot_radius / rho)`` (otherwise its distance to
-the line, or to ``p_i``, is at least ``robot_radius``). So only the neighbours of ``i``
-inside the bearing window ``theta +- asin(robot_radius / rho_min(i))`` are tested exactly;
-a robot with a neighbour centre within ``robot_radius`` (deep overlap) tests all neighbours.
-Positions are handled as complex numbers ``x + iy`` (fast 1-D gathers).
+Compiled kernels (numba, ``cache=True``; plain Python under ``NUMBA_DISABLE_JIT=1``).
+Candidates: a grid of square cells of side ``>= radio_range + 2 robot_radius``; the 3 x 3
+cells around a robot hold every robot it can hear and every robot that can block one of its
+links (a blocker of ``[p_i, p_j]`` lies within ``|p_j - p_i| + robot_radius`` of ``p_i``).
+Each link ``i < j`` is tested once, from ``i``: with ``u = p_j - p_i``, ``w = p_k - p_i``
+and ``(s, perp) = (w . u, w x u) / |u|``, ``k`` blocks iff
+``(s - clip(s, 0, |u|))^2 + perp^2 < robot_radius^2``.
+
+Rounding: ``|u|`` and ``(s, perp)`` are rounded as numpy 2.4's vectorised complex ``abs``
+and product did on an FMA machine (``_abs``, ``fma``), the formulation this module had
+before the kernels; so the same positions give the same links, bit for bit.
 """
 
+import math
+from fractions import Fraction
+
 import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic, overload
 from numpy.typing import NDArray
-from scipy.sparse import csgraph, csr_matrix
-from scipy.spatial import cKDTree
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
-ComplexArray = NDArray[np.complex128]
 
-_ROW_STRIDE = 16.0  # key spacing between robots' bearing lists (> 4 pi), rad
-_SLACK = 1e-9  # widening of bearing windows against rounding, rad
+_CELLS_PER_ROBOT = 4  # the grid is coarsened beyond this many cells per robot
+
+
+def fma(a: float, b: float, c: float) -> float:
+    """``a b + c`` rounded once (exactly, through rationals, when run as plain Python)."""
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+@intrinsic
+def _llvm_fma(typingctx, a, b, c):  # noqa: ARG001 (numba's intrinsic signature)
+    def codegen(context, builder, signature, args):  # noqa: ARG001
+        double = ir.DoubleType()
+        fnty = ir.FunctionType(double, [double] * 3)
+        return builder.call(builder.module.declare_intrinsic("llvm.fma", [double], fnty), args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+@overload(fma)
+def _fma_compiled(a, b, c):  # noqa: ARG001
+    return lambda a, b, c: _llvm_fma(a, b, c)
+
+
+@njit(cache=True)
+def _abs(dx: float, dy: float) -> float:
+    """``|dx + i dy|`` as numpy's vectorised complex abs: ``max sqrt(1 + (min / max)^2)``."""
+    larger, smaller = max(abs(dx), abs(dy)), min(abs(dx), abs(dy))
+    if larger == 0.0:
+        return 0.0
+    ratio = smaller / larger
+    return math.sqrt(fma(ratio, ratio, 1.0)) * larger
+
+
+@njit(cache=True)
+def _grid(x: FloatArray, y: FloatArray, reach: float):
+    """Robots sorted into square cells of side >= ``reach``: ``(cell of each robot (n,),
+    columns, rows, cell_start (cells + 1,), members (n,))``, members of a cell ascending."""
+    n = len(x)
+    x0, y0 = x.min(), y.min()
+    width, height = x.max() - x0, y.max() - y0
+    side = max(reach, math.sqrt(width * height / (_CELLS_PER_ROBOT * n)))
+    columns = int(width / side) + 1
+    while columns * (int(height / side) + 1) > _CELLS_PER_ROBOT * n + 64:
+        side *= 2.0
+        columns = int(width / side) + 1
+    rows = int(height / side) + 1
+    cell = np.empty(n, np.int64)
+    count = np.zeros(columns * rows + 1, np.int64)
+    for i in range(n):
+        cell[i] = int((y[i] - y0) / side) * columns + int((x[i] - x0) / side)
+        count[cell[i] + 1] += 1
+    cell_start = np.cumsum(count)
+    fill = cell_start[:-1].copy()
+    members = np.empty(n, np.int64)
+    for i in range(n):
+        members[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    return cell, columns, rows, cell_start, members
+
+
+@njit(cache=True)
+def _near(x: FloatArray, y: FloatArray, reach: float):
+    """Robots within ``reach`` of each robot: ``(start (n + 1,), other (N,), dx, dy (N,))``;
+    the entries of robot ``i`` (in cell order, ``i`` left out) are at ``start[i]:start[i + 1]``,
+    ``(dx, dy)`` is ``p_other - p_i``, m."""
+    n = len(x)
+    start = np.zeros(n + 1, np.int64)
+    if n == 0:
+        return start, start[:0], np.zeros(0), np.zeros(0)
+    cell, columns, rows, cell_start, members = _grid(x, y, reach)
+    capacity = 0
+    for i in range(n):
+        row, column = cell[i] // columns, cell[i] % columns
+        for r in range(max(row - 1, 0), min(row + 2, rows)):
+            low, high = r * columns + max(column - 1, 0), r * columns + min(column + 2, columns)
+            capacity += cell_start[high] - cell_start[low]
+    other = np.empty(capacity, np.int64)
+    dx, dy = np.empty(capacity), np.empty(capacity)
+    reach2 = reach * reach
+    size = 0
+    for i in range(n):
+        row, column = cell[i] // columns, cell[i] % columns
+        for r in range(max(row - 1, 0), min(row + 2, rows)):
+            low, high = r * columns + max(column - 1, 0), r * columns + min(column + 2, columns)
+            for m in range(cell_start[low], cell_start[high]):
+                k = members[m]
+                ox, oy = x[k] - x[i], y[k] - y[i]
+                if ox * ox + oy * oy < reach2 and k != i:
+                    other[size], dx[size], dy[size] = k, ox, oy
+                    size += 1
+        start[i + 1] = size
+    return start, other, dx, dy
+
+
+@njit(cache=True)
+def _hits(
+    dx: FloatArray,
+    dy: FloatArray,
+    first: int,
+    last: int,
+    e: int,
+    length: float,
+    robot_radius: float,
+) -> int:
+    """How many discs at offsets ``(dx, dy)[first:last]`` (m, from ``p_i``) cut the segment
+    from ``p_i`` to ``p_i + (dx, dy)[e]`` of ``length`` (m): the test of the module
+    docstring, the projection rounded as numpy's complex product ``w * (conj(u) / |u|)``."""
+    scale = 1.0 / length
+    cos, sin = dx[e] * scale, -dy[e] * scale
+    radius2 = robot_radius * robot_radius
+    count = 0
+    for f in range(first, last):
+        along = fma(dx[f], cos, -(dy[f] * sin))
+        perp = fma(dx[f], sin, dy[f] * cos)
+        along -= min(max(along, 0.0), length)
+        count += along * along + perp * perp < radius2
+    return count
+
+
+@njit(cache=True)
+def _links(x: FloatArray, y: FloatArray, radio_range: float, robot_radius: float):
+    """``links`` for positions ``x``, ``y`` (n,): each link ``i < j`` is tested from ``i``
+    against all of ``i``'s candidates, less the hit of ``j`` itself."""
+    start, other, dx, dy = _near(x, y, radio_range + 2.0 * robot_radius)
+    n = len(x)
+    visible = np.zeros(len(other), np.bool_)
+    degree = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        first, last = start[i], start[i + 1]
+        for e in range(first, last):
+            j = other[e]
+            if j < i:
+                continue
+            length = _abs(dx[e], dy[e])
+            if length >= radio_range:
+                continue
+            hits = _hits(dx, dy, first, last, e, length, robot_radius)
+            if hits == _hits(dx, dy, e, e + 1, e, length, robot_radius):
+                visible[e] = True
+                degree[i + 1] += 1
+                degree[j + 1] += 1
+    fill = np.cumsum(degree)[:-1]
+    receiver = np.empty(degree.sum(), np.int64)
+    sender = np.empty_like(receiver)
+    for i in range(n):  # senders below i are in i's rows already; append the others, sorted
+        low = fill[i]
+        for e in range(start[i], start[i + 1]):
+            if visible[e]:
+                j, f = other[e], fill[i]
+                while f > low and sender[f - 1] > j:
+                    sender[f] = sender[f - 1]
+                    f -= 1
+                sender[f] = j
+                fill[i] += 1
+        for f in range(low, fill[i]):
+            j = sender[f]
+            receiver[f], receiver[fill[j]], sender[fill[j]] = i, j, i
+            fill[j] += 1
+    return receiver, sender
 
 
 def links(
     positions: FloatArray, radio_range: float, robot_radius: float
 ) -> tuple[IntArray, IntArray]:
-    """Directed radio links of robots at ``positions``.
-
-    Args:
-        positions: (n, 2) robot centres, m.
-        radio_range: link exists only for centre distance strictly below this, m.
-        robot_radius: radius of each robot's body (the line-of-sight obstacle), m, > 0.
-
-    Returns:
-        ``(receiver, sender)``: (E,) int64 arrays; each undirected link appears as both
-        ``(i, j)`` and ``(j, i)``; sorted by receiver, then sender.
-    """
+    """Directed radio links of robots at ``positions`` (n, 2), m: ``(receiver, sender)``,
+    (E,) int64 each; every undirected link appears as both ``(i, j)`` and ``(j, i)``, sorted
+    by receiver, then sender. A link needs centre distance strictly below ``radio_range``
+    (m) and no third disc of radius ``robot_radius`` (m, > 0) on the segment."""
     if robot_radius <= 0.0:
         raise ValueError(f"robot_radius must be > 0, got {robot_radius}")
-    pos = np.ascontiguousarray(positions, dtype=np.float64).reshape(-1, 2)
-    n = len(pos)
-    near = cKDTree(pos).query_pairs(radio_range + robot_radius, output_type="ndarray")
-    near = near.astype(np.int64, copy=False).reshape(-1, 2)
-    rows = np.concatenate((near[:, 0], near[:, 1]))
-    cols = np.concatenate((near[:, 1], near[:, 0]))
-    z = pos[:, 0] + 1j * pos[:, 1]
-    offsets = z[cols] - z[rows]
-    dist = np.abs(offsets)
-    is_link = (dist < radio_range) & (rows < cols)
-    link, cand_owner, cand = _candidates(n, rows, offsets, dist, is_link, robot_radius)
-    visible = ~_blocked(offsets, link, cand_owner, cand, robot_radius)
-    return _directed_sorted(rows[link[visible]], cols[link[visible]])
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    return _links(pos[:, 0].copy(), pos[:, 1].copy(), float(radio_range), float(robot_radius))
 
 
-def _candidates(
-    n: int,
-    rows: IntArray,
-    offsets: ComplexArray,
-    dist: FloatArray,
-    is_link: NDArray[np.bool_],
-    robot_radius: float,
-) -> tuple[IntArray, IntArray, IntArray]:
-    """Possible blockers of each link, by the bearing-window rule of the module docstring.
-
-    Args:
-        n: number of robots.
-        rows: (N,) owner robot of each neighbour entry; ``offsets`` (N,) its ``p_k - p_i``
-            (complex, m); ``dist`` (N,) ``|offsets|``, m.
-        is_link: (N,) entries ``(i, j)`` that are candidate links (in range, ``i < j``).
-        robot_radius: m.
-
-    Returns:
-        ``(link, owner, entry)``: ``link`` (P,) the entries flagged in ``is_link``, in
-        (robot, bearing) order; (T,) link index ``p`` and neighbour entry ``(i, k)`` of every
-        (link, candidate) pair, grouped by ``p`` in increasing order; ``k = j`` is included.
-    """
-    dmin = np.full(n, np.inf)
-    np.minimum.at(dmin, rows, dist)
-    half = np.arcsin(np.minimum(1.0, robot_radius / dmin)) + _SLACK
-    theta = np.angle(offsets) + np.pi  # in (0, 2 pi]
-    keys, entries, original = _bearing_index(rows, theta, half)
-    link = entries[original & is_link[entries]]  # in key order: sorted needles search faster
-    i = rows[link]
-    lo = theta[link] - half[i]
-    lo[lo < 0.0] += 2.0 * np.pi
-    hi = lo + 2.0 * half[i]
-    crowded = (dmin <= robot_radius)[i]
-    lo[crowded], hi[crowded] = 0.0, 2.0 * np.pi
-    base = i * _ROW_STRIDE
-    start = np.searchsorted(keys, base + lo, side="left")
-    counts = np.searchsorted(keys, base + hi, side="right") - start
-    seg_start = np.cumsum(counts) - counts
-    flat = np.arange(counts.sum()) + np.repeat(start - seg_start, counts)
-    return link, np.repeat(np.arange(len(link)), counts), entries[flat]
+@njit(cache=True)
+def _wrap(angle: float) -> float:
+    """``angle`` (rad) wrapped to (-pi, pi]: ``pi - ((pi - angle) mod 2 pi)``; for
+    ``pi - angle`` in [-2 pi, 4 pi) the modulo is a single exact shift by 2 pi."""
+    turn = math.pi - angle
+    if turn < -2.0 * math.pi or not turn < 4.0 * math.pi:
+        return math.pi - turn % (2.0 * math.pi)
+    if turn < 0.0:
+        return math.pi - (turn + 2.0 * math.pi)
+    if turn >= 2.0 * math.pi:
+        return math.pi - (turn - 2.0 * math.pi)
+    return math.pi - (turn + 0.0)
 
 
-def _bearing_index(
-    rows: IntArray, theta: FloatArray, half: FloatArray
-) -> tuple[FloatArray, IntArray, NDArray[np.bool_]]:
-    """Neighbour entries sorted by (robot, bearing), for bearing-window searches.
-
-    Entry ``(i, k)`` gets key ``i * _ROW_STRIDE + theta`` (``theta`` (N,) in (0, 2 pi]);
-    entries with ``theta < 2 half[i]`` (``half`` (n,) window half-widths, rad) are repeated
-    at ``theta + 2 pi`` so that a window ``[lo, lo + 2 half]`` with ``0 <= lo < 2 pi`` never
-    needs to wrap around.
-
-    Returns:
-        ``(keys, entries, original)``: sorted keys, the entry of each key, and whether the
-        key is the entry's original (not its repeat).
-    """
-    dup = np.flatnonzero(theta < 2.0 * half[rows])
-    keys = np.concatenate((rows * _ROW_STRIDE + theta, rows[dup] * _ROW_STRIDE + theta[dup]))
-    keys[len(rows) :] += 2.0 * np.pi
-    order = np.argsort(keys)
-    entries = np.concatenate((np.arange(len(rows)), dup))[order]
-    return keys[order], entries, order < len(rows)
-
-
-def _blocked(
-    offsets: ComplexArray,
-    link: IntArray,
-    owner: IntArray,
-    cand: IntArray,
-    robot_radius: float,
-) -> NDArray[np.bool_]:
-    """(P,) True where a third robot's disc cuts the segment of link ``p``.
-
-    Link ``p`` has ``u = offsets[link[p]] = p_j - p_i``; candidate ``k`` (entry ``cand``)
-    has ``w = p_k - p_i``, expressed in the frame of ``u`` as ``w conj(u) / |u| = s + i perp``;
-    its distance to the segment is ``hypot(s - clip(s, 0, |u|), perp)``. The candidate
-    ``k = j`` always lies on the segment, so a link is blocked iff more than one hits.
-    """
-    u = offsets[link]
-    length = np.abs(u)
-    rotated = offsets[cand] * (np.conj(u) / length)[owner]
-    along = rotated.real
-    along -= np.clip(along, 0.0, length[owner])
-    hit = along * along + rotated.imag * rotated.imag < robot_radius * robot_radius
-    return np.bincount(owner[hit], minlength=len(link)) > 1
-
-
-def _directed_sorted(first: IntArray, second: IntArray) -> tuple[IntArray, IntArray]:
-    """Both directions of the undirected links ``(first, second)``, sorted by receiver, sender
-    (as the keys ``receiver * 2^32 + sender``; robot indices are below 2^31)."""
-    keys = np.concatenate((first << 32 | second, second << 32 | first))
-    keys.sort()
-    return keys >> 32, keys & 0xFFFFFFFF
+@njit(cache=True)
+def _wrap_all(angles: FloatArray) -> FloatArray:
+    out = np.empty_like(angles)
+    for e in range(len(angles)):
+        out[e] = _wrap(angles[e])
+    return out
 
 
 def wrap_angle(angle: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angles (any shape, rad) wrapped to (-pi, pi]: pi - ((pi - angle) mod 2 pi).
+    """Angles (any shape, rad) wrapped to (-pi, pi] (``_wrap``)."""
+    angle = np.asarray(angle, dtype=np.float64)
+    return _wrap_all(angle.ravel()).reshape(angle.shape)
 
-    For pi - angle in [-2 pi, 4 pi) the modulo is a single exact shift by 2 pi (the same
-    numbers as np.mod, which is several times slower); other angles go through np.mod.
-    """
-    turn = np.pi - np.asarray(angle, dtype=np.float64)
-    below, above = turn < 0.0, turn >= 2.0 * np.pi
-    wrapped = turn + np.where(below, 2.0 * np.pi, np.where(above, -2.0 * np.pi, 0.0))
-    far = ~((turn >= -2.0 * np.pi) & (turn < 4.0 * np.pi))
-    if far.any():
-        wrapped = np.where(far, np.mod(turn, 2.0 * np.pi), wrapped)
-    return np.pi - wrapped
+
+@njit(cache=True)
+def _relative(
+    x: FloatArray,
+    y: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    headings: FloatArray,
+    receiver: IntArray,
+    sender: IntArray,
+):
+    rel_pos = np.empty((len(receiver), 2))
+    rel_heading = np.empty(len(receiver))
+    for e in range(len(receiver)):
+        r, s = receiver[e], sender[e]
+        dx, dy = x[s] - x[r], y[s] - y[r]
+        rel_pos[e, 0] = cos[r] * dx + sin[r] * dy
+        rel_pos[e, 1] = cos[r] * dy - sin[r] * dx
+        rel_heading[e] = _wrap(headings[s] - headings[r])
+    return rel_pos, rel_heading
 
 
 def relative_poses(
@@ -177,40 +260,67 @@ def relative_poses(
 ) -> tuple[FloatArray, FloatArray]:
     """Sender poses seen from each receiver.
 
-    Args:
-        positions: (n, 2) world-frame centres, m.
-        headings: (n,) world-frame headings, rad (0 = +x, counter-clockwise).
-        receiver, sender: (E,) link endpoints, indices into ``positions``.
-
-    Returns:
-        ``rel_pos`` (E, 2): ``R(-h_r) (p_s - p_r)`` in the receiver's body frame
-        (x forward, y left), m; ``rel_heading`` (E,): ``h_s - h_r`` wrapped to (-pi, pi], rad.
+    positions (n, 2) world-frame centres, m; headings (n,) world-frame, rad (0 = +x,
+    counter-clockwise); receiver, sender (E,) link endpoints. Returns ``rel_pos`` (E, 2):
+    ``R(-h_r) (p_s - p_r)`` in the receiver's body frame (x forward, y left), m, and
+    ``rel_heading`` (E,): ``h_s - h_r`` wrapped to (-pi, pi], rad.
     """
-    x, y = positions[:, 0], positions[:, 1]
-    dx, dy = x[sender] - x[receiver], y[sender] - y[receiver]
-    c, s = np.cos(headings)[receiver], np.sin(headings)[receiver]
-    rel_pos = np.column_stack((c * dx + s * dy, c * dy - s * dx))
-    return rel_pos, wrap_angle(headings[sender] - headings[receiver])
+    pos = np.asarray(positions, dtype=np.float64)
+    h = np.asarray(headings, dtype=np.float64)
+    return _relative(
+        pos[:, 0].copy(),
+        pos[:, 1].copy(),
+        np.cos(h),
+        np.sin(h),
+        h,
+        np.asarray(receiver, np.int64),
+        np.asarray(sender, np.int64),
+    )
+
+
+@njit(cache=True)
+def _labels(n: int, receiver: IntArray, sender: IntArray):
+    """Component labels of the undirected graph of the links, by breadth-first search;
+    components are numbered in order of their lowest robot."""
+    start = np.zeros(n + 1, np.int64)
+    for e in range(len(receiver)):
+        start[receiver[e] + 1] += 1
+        start[sender[e] + 1] += 1
+    start = np.cumsum(start)
+    fill = start[:-1].copy()
+    adjacent = np.empty(2 * len(receiver), np.int64)
+    for e in range(len(receiver)):
+        adjacent[fill[receiver[e]]] = sender[e]
+        adjacent[fill[sender[e]]] = receiver[e]
+        fill[receiver[e]] += 1
+        fill[sender[e]] += 1
+    label = np.full(n, -1, np.int64)
+    queue = np.empty(n, np.int64)
+    count = 0
+    for root in range(n):
+        if label[root] >= 0:
+            continue
+        label[root], queue[0] = count, root
+        head, tail = 0, 1
+        while head < tail:
+            i = queue[head]
+            head += 1
+            for e in range(start[i], start[i + 1]):
+                j = adjacent[e]
+                if label[j] < 0:
+                    label[j] = count
+                    queue[tail] = j
+                    tail += 1
+        count += 1
+    return count, label
 
 
 def components(n: int, receiver: IntArray, sender: IntArray) -> tuple[int, IntArray]:
-    """Connected components of the link graph on ``n`` robots.
-
-    Returns:
-        ``(count, labels)``: number of components and (n,) component label per robot.
-    """
-    graph = csr_matrix((np.ones(len(receiver), dtype=np.int8), (receiver, sender)), shape=(n, n))
-    count, labels = csgraph.connected_components(graph, directed=False)
-    return int(count), labels.astype(np.int64)
+    """Connected components of the link graph on ``n`` robots: ``(count, labels (n,))``."""
+    count, labels = _labels(n, np.asarray(receiver, np.int64), np.asarray(sender, np.int64))
+    return int(count), labels
 
 
 def connected(n: int, receiver: IntArray, sender: IntArray) -> bool:
-    """Whether the link graph on ``n`` robots is connected: a breadth-first search from robot
-    0 reaches all. The links must be symmetric and sorted by receiver, as ``links`` returns
-    them (several times faster than ``components``)."""
-    if n == 0:
-        return True
-    start = np.searchsorted(receiver, np.arange(n + 1))
-    graph = csr_matrix((np.ones(len(sender)), sender, start), shape=(n, n))
-    reached = csgraph.breadth_first_order(graph, 0, directed=True, return_predecessors=False)
-    return len(reached) == n
+    """Whether the link graph on ``n`` robots is connected (a graph of none is)."""
+    return components(n, receiver, sender)[0] <= 1
