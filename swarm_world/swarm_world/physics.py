@@ -79,6 +79,7 @@ class DiscPhysics:
         self._native = self._native_order()
         self._command_v = np.zeros((len(self.bodies), 2))
         self._command_w = np.zeros(len(self.bodies))
+        self._state = self._read_state()
 
     def __len__(self) -> int:
         return len(self.bodies)
@@ -104,7 +105,7 @@ class DiscPhysics:
 
     def step(self, dt: float) -> None:
         """Advance by ``dt`` seconds, driving every body toward its commanded motion."""
-        _, _, v_now, w_now = self.state()
+        _, _, v_now, w_now = self._state
         layout = self._drive_layout
         records = np.empty((len(self.bodies), layout.float_stride))
         f_off = layout[batch.BodyFields.FORCE][0]
@@ -115,12 +116,17 @@ class DiscPhysics:
         updates.set_float_buf(records.reshape(-1))
         batch.set_space_bodies(self.space, _DRIVE, updates)
         self.space.step(dt)
+        self._state = self._read_state()
 
     def state(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """``(positions (n, 2) m, headings (n,) rad, velocities (n, 2) m/s, omega (n,) rad/s)``.
 
         Headings are the bodies' accumulated angles (not wrapped).
         """
+        return tuple(value.copy() for value in self._state)
+
+    def _read_state(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """``state`` read from pymunk (once after each change: one batch read per tick)."""
         self._buffer.clear()
         batch.get_space_bodies(self.space, _STATE, self._buffer)
         layout = self._state_layout
@@ -130,10 +136,10 @@ class DiscPhysics:
         p_off = layout[batch.BodyFields.POSITION][0]
         v_off = layout[batch.BodyFields.VELOCITY][0]
         return (
-            records[:, p_off : p_off + 2].copy(),
-            records[:, layout[batch.BodyFields.ANGLE][0]].copy(),
-            records[:, v_off : v_off + 2].copy(),
-            records[:, layout[batch.BodyFields.ANGULAR_VELOCITY][0]].copy(),
+            records[:, p_off : p_off + 2],
+            records[:, layout[batch.BodyFields.ANGLE][0]],
+            records[:, v_off : v_off + 2],
+            records[:, layout[batch.BodyFields.ANGULAR_VELOCITY][0]],
         )
 
     def remove(self, indices: IntArray) -> None:
@@ -148,3 +154,4 @@ class DiscPhysics:
         self.bodies = [b for b, kept in zip(self.bodies, keep, strict=True) if kept]
         self._command_v, self._command_w = self._command_v[keep], self._command_w[keep]
         self._native = self._native_order()
+        self._state = self._read_state()

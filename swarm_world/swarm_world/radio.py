@@ -123,7 +123,7 @@ def _near(x: FloatArray, y: FloatArray, reach: float):
                     other[size], dx[size], dy[size] = k, ox, oy
                     size += 1
         start[i + 1] = size
-    return start, other, dx, dy
+    return start, other[:size], dx[:size], dy[:size]
 
 
 @njit(cache=True)
