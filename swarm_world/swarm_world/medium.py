@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import fields
 
 import numpy as np
+from numba import njit
 
 from swarm_robot.local_view import Broadcast, Heard, LocalView
 from swarm_world.scenario import Scenario
@@ -103,6 +104,32 @@ def select(view: LocalView, rows: np.ndarray) -> LocalView:
 
 def distinct_heard(view: LocalView) -> tuple[np.ndarray, np.ndarray, Broadcast]:
     """The k distinct broadcasts heard in a view of `assemble_views` (one per sender, or more
-    when some hear it late): (sender ids (k,), row (E,) of each link among them, the k rows)."""
-    rows, first, row = np.unique(view.heard.rows, return_index=True, return_inverse=True)
+    when some hear it late): (sender ids (k,), row (E,) of each link among them, the k rows),
+    the k rows in ascending order of their row in the broadcast table."""
+    rows, first, row = _distinct(view.heard.rows, len(view.heard.table))
     return view.neighbour_id[first], row, view.heard.table.take(rows)
+
+
+@njit(cache=True)
+def _distinct(values: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(values, return_index=True, return_inverse=True)`` for (E,) integers in
+    ``0..size-1``, by counting: (k,) distinct values ascending, (k,) the first link of each,
+    (E,) the index of each link's value among them."""
+    first = np.full(size, -1, np.int64)
+    for e in range(len(values)):
+        if first[values[e]] < 0:
+            first[values[e]] = e
+    rank = np.full(size, -1, np.int64)
+    k = 0
+    for v in range(size):
+        if first[v] >= 0:
+            rank[v] = k
+            k += 1
+    distinct, where = np.empty(k, np.int64), np.empty(k, np.int64)
+    for v in range(size):
+        if rank[v] >= 0:
+            distinct[rank[v]], where[rank[v]] = v, first[v]
+    inverse = np.empty(len(values), np.int64)
+    for e in range(len(values)):
+        inverse[e] = rank[values[e]]
+    return distinct, where, inverse
