@@ -22,7 +22,8 @@ LINK = ColorRGBA(r=0.6, g=0.6, b=0.6, a=0.5)
 
 
 def points(xy: np.ndarray) -> list[Point]:
-    return [Point(x=float(x), y=float(y), z=0.0) for x, y in xy]
+    """(k, 2) positions, m, as k Points (z = 0)."""
+    return [Point(x=x, y=y) for x, y in xy.tolist()]
 
 
 def swarm_markers(

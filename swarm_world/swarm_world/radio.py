@@ -279,21 +279,11 @@ def relative_poses(
 
 
 @njit(cache=True)
-def _labels(n: int, receiver: IntArray, sender: IntArray):
-    """Component labels of the undirected graph of the links, by breadth-first search;
-    components are numbered in order of their lowest robot."""
-    start = np.zeros(n + 1, np.int64)
-    for e in range(len(receiver)):
-        start[receiver[e] + 1] += 1
-        start[sender[e] + 1] += 1
-    start = np.cumsum(start)
-    fill = start[:-1].copy()
-    adjacent = np.empty(2 * len(receiver), np.int64)
-    for e in range(len(receiver)):
-        adjacent[fill[receiver[e]]] = sender[e]
-        adjacent[fill[sender[e]]] = receiver[e]
-        fill[receiver[e]] += 1
-        fill[sender[e]] += 1
+def _labels(start: IntArray, adjacent: IntArray):
+    """Component labels of the graph with the neighbours of robot ``i`` at
+    ``adjacent[start[i]:start[i + 1]]``, by breadth-first search; components are numbered in
+    order of their lowest robot. Returns ``(count, labels (n,))``."""
+    n = len(start) - 1
     label = np.full(n, -1, np.int64)
     queue = np.empty(n, np.int64)
     count = 0
@@ -315,12 +305,35 @@ def _labels(n: int, receiver: IntArray, sender: IntArray):
     return count, label
 
 
+@njit(cache=True)
+def _undirected(n: int, receiver: IntArray, sender: IntArray):
+    """``(start (n + 1,), adjacent (2E,))``: both directions of every link, by receiver."""
+    start = np.zeros(n + 1, np.int64)
+    for e in range(len(receiver)):
+        start[receiver[e] + 1] += 1
+        start[sender[e] + 1] += 1
+    start = np.cumsum(start)
+    fill = start[:-1].copy()
+    adjacent = np.empty(2 * len(receiver), np.int64)
+    for e in range(len(receiver)):
+        adjacent[fill[receiver[e]]] = sender[e]
+        adjacent[fill[sender[e]]] = receiver[e]
+        fill[receiver[e]] += 1
+        fill[sender[e]] += 1
+    return start, adjacent
+
+
 def components(n: int, receiver: IntArray, sender: IntArray) -> tuple[int, IntArray]:
     """Connected components of the link graph on ``n`` robots: ``(count, labels (n,))``."""
-    count, labels = _labels(n, np.asarray(receiver, np.int64), np.asarray(sender, np.int64))
+    start, adjacent = _undirected(n, np.asarray(receiver, np.int64), np.asarray(sender, np.int64))
+    count, labels = _labels(start, adjacent)
     return int(count), labels
 
 
 def connected(n: int, receiver: IntArray, sender: IntArray) -> bool:
-    """Whether the link graph on ``n`` robots is connected (a graph of none is)."""
-    return components(n, receiver, sender)[0] <= 1
+    """Whether the link graph on ``n`` robots is connected (a graph of none is). The links
+    must be symmetric and sorted by receiver, as ``links`` returns them (then they are the
+    graph's adjacency lists as they are)."""
+    receiver = np.asarray(receiver, np.int64)
+    start = np.searchsorted(receiver, np.arange(n + 1))
+    return _labels(start, np.asarray(sender, np.int64))[0] <= 1

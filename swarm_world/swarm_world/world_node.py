@@ -85,6 +85,7 @@ class WorldNode(Node):
         self.commands = np.zeros((s.robots, 2))
         self.answered = np.zeros(s.robots, bool)
         self.silent = np.zeros(s.robots, bool)
+        self.hosted = np.zeros(s.robots, bool)
         self.owner: dict[int, Host] = {}
         self.hosts: dict[str, Host] = {}
         self.tick = 0
@@ -145,6 +146,7 @@ class WorldNode(Node):
             )
         self.hosts[host.name] = host
         self.owner.update({robot: host for robot in ids.tolist()})
+        self.hosted[ids] = True
         self.get_logger().info(
             f"joined: {host.name} with {ids.size} robots "
             f"({'per robot' if host.per_robot else 'batch'}); "
@@ -152,11 +154,15 @@ class WorldNode(Node):
         )
 
     def accept(self, tick: int, ids: np.ndarray, command: np.ndarray, said: Broadcast) -> None:
-        """Store the answers of robots `ids` to `tick` (late answers only in real time)."""
+        """Store the answers of robots `ids` to `tick` (late answers only in real time); those
+        of robots not hosted here or no longer alive are dropped."""
         if self.mode == "lockstep" and tick != self.tick:
             return
-        live = self.world.alive[ids]
-        ids, command, said = ids[live], command[live], said.take(live)
+        inside = ids < self.scenario.robots
+        safe = np.where(inside, ids, 0)
+        keep = inside & self.hosted[safe] & self.world.alive[safe]
+        if not keep.all():
+            ids, command, said = ids[keep], command[keep], said.take(keep)
         self.commands[ids] = command
         self.broadcasts.put(ids, said)
         self.answered[ids] = True
@@ -171,8 +177,7 @@ class WorldNode(Node):
                 f"malformed CommandBatch dropped: {error}", throttle_duration_sec=5.0
             )
             return
-        known = np.array([robot in self.owner for robot in ids.tolist()], bool)
-        self.accept(msg.tick, ids[known], command[known], said.take(known))
+        self.accept(msg.tick, ids, command, said)
 
     def on_robot_command(self, msg: RobotCommand) -> None:
         try:
@@ -182,8 +187,7 @@ class WorldNode(Node):
                 f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
             )
             return
-        if robot in self.owner:
-            self.accept(msg.tick, np.array([robot]), command, said)
+        self.accept(msg.tick, np.array([robot]), command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
         if not self.stop_reason:
