@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from swarm_robot.local_view import Broadcast
-from swarm_world.medium import Medium
+from swarm_world.medium import Medium, _distinct
 from swarm_world.radio import components
 from swarm_world.scenario import Scenario
 from swarm_world.world import World
@@ -76,3 +76,12 @@ def test_compiled_and_plain_python_worlds_are_identical(tmp_path):
 
 if __name__ == "__main__":
     record(Path(sys.argv[1]))
+
+
+def test_distinct_heard_rows_as_numpys_unique():
+    rng = np.random.default_rng(1)
+    for size in (1, 7, 400):
+        rows = rng.integers(0, size, 300)
+        expected = np.unique(rows, return_index=True, return_inverse=True)
+        for got, want in zip(_distinct(rows, size), expected, strict=True):
+            assert np.array_equal(got, want)

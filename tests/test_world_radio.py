@@ -97,3 +97,9 @@ def test_components():
     count, labels = components(5, *links(positions, RANGE, RADIUS))
     assert count == 3
     assert labels[0] == labels[1] != labels[2] == labels[3] != labels[4]
+
+
+def test_far_robot_coarsens_the_grid_and_changes_nothing_else():
+    positions = np.random.default_rng(6).uniform(0.0, 3.0, (80, 2))
+    far = np.vstack((positions, [[1e6, -1e6]]))
+    assert pairs(far) == pairs(positions) == brute_force(positions, RANGE, RADIUS)
