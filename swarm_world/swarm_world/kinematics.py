@@ -21,8 +21,10 @@ speed and 1 +- 0.1 on rotation, uniform); the world turns it into a world-frame 
 """
 
 import dataclasses
+import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
@@ -47,42 +49,57 @@ def drive(
 ) -> tuple[FloatArray, FloatArray]:
     """Next motor state of ``n`` robots.
 
-    Args:
-        speed: (n,) current forward speed, m/s (negative = backward).
-        turn_rate: (n,) current turn rate, rad/s (counter-clockwise positive).
-        desired: (n, 2) desired motion vectors in the body frame (x forward, y left), m/s.
-        limits: actuation limits.
-
-    Returns:
-        ``(speed, turn_rate)``: (n,) new forward speed, m/s, and turn rate, rad/s.
+    speed (n,) current forward speed, m/s (negative = backward); turn_rate (n,) current turn
+    rate, rad/s (counter-clockwise positive); desired (n, 2) finite desired motion vectors in
+    the body frame (x forward, y left), m/s. Returns ``(speed, turn_rate)``, (n,) each: the
+    new forward speed, m/s, and turn rate, rad/s. The bearing and norm of ``desired`` are
+    numpy's (its vectorised arctan2 and hypot), the rest is the compiled ``_drive``.
     """
     alpha = np.arctan2(desired[:, 1], desired[:, 0])
-    backward = np.abs(alpha) > np.pi / 2
-    error = np.where(backward, alpha - np.copysign(np.pi, alpha), alpha)
-    magnitude = np.minimum(np.hypot(desired[:, 0], desired[:, 1]), limits.max_speed)
-    aligned = np.abs(error) < limits.drive_angle
-    target_speed = np.where(aligned, np.where(backward, -magnitude, magnitude), 0.0)
-    new_speed = _ramp_speed(speed, target_speed, limits.max_accel, limits.max_brake)
-    step = limits.max_turn_accel
-    new_turn = turn_rate + np.clip(_turn_target(error, limits) - turn_rate, -step, step)
+    norm = np.hypot(desired[:, 0], desired[:, 1])
+    return _drive(
+        np.asarray(speed, np.float64),
+        np.asarray(turn_rate, np.float64),
+        alpha,
+        norm,
+        *dataclasses.astuple(limits),
+    )
+
+
+@njit(cache=True)
+def _drive(
+    speed: FloatArray,
+    turn_rate: FloatArray,
+    alpha: FloatArray,
+    norm: FloatArray,
+    max_speed: float,
+    max_accel: float,
+    max_brake: float,
+    max_turn_rate: float,
+    max_turn_accel: float,
+    turn_gain: float,
+    drive_angle: float,
+    dt: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Steps 1-4 of the module docstring for desired vectors at bearings ``alpha`` (n,), rad,
+    of norms ``norm`` (n,), m/s."""
+    new_speed, new_turn = np.empty_like(speed), np.empty_like(speed)
+    turn_limit = 2.0 * max_turn_accel / dt
+    for k in range(len(speed)):
+        backward = abs(alpha[k]) > np.pi / 2
+        error = alpha[k] - math.copysign(np.pi, alpha[k]) if backward else alpha[k]
+        target = 0.0
+        if abs(error) < drive_angle:
+            magnitude = min(norm[k], max_speed)
+            target = -magnitude if backward else magnitude
+        goal = 0.0 if speed[k] * target < 0.0 else target
+        limit = max_accel if abs(goal) > abs(speed[k]) else max_brake
+        new_speed[k] = speed[k] + min(max(goal - speed[k], -limit), limit)
+        size = abs(error)
+        rate = min(min(turn_gain * size, math.sqrt(turn_limit * size)), max_turn_rate)
+        step = math.copysign(rate, error) - turn_rate[k]
+        new_turn[k] = turn_rate[k] + min(max(step, -max_turn_accel), max_turn_accel)
     return new_speed, new_turn
-
-
-def _turn_target(error: FloatArray, limits: DriveLimits) -> FloatArray:
-    """(n,) target turn rate, rad/s, for heading errors ``error`` (n,), rad (step 3)."""
-    size = np.abs(error)
-    stoppable = np.sqrt(2.0 * limits.max_turn_accel / limits.dt * size)
-    rate = np.minimum(np.minimum(limits.turn_gain * size, stoppable), limits.max_turn_rate)
-    return np.copysign(rate, error)
-
-
-def _ramp_speed(
-    speed: FloatArray, target: FloatArray, max_accel: float, max_brake: float
-) -> FloatArray:
-    """(n,) speed moved toward ``target`` (n,) under the acceleration/braking limits (step 4)."""
-    goal = np.where(speed * target < 0.0, 0.0, target)
-    limit = np.where(np.abs(goal) > np.abs(speed), max_accel, max_brake)
-    return speed + np.clip(goal - speed, -limit, limit)
 
 
 def wheel_noise(
