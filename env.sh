@@ -70,6 +70,8 @@ export ROS_DISTRO=jazzy
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Keep DDS discovery on this host; tests give each process its own ROS_DOMAIN_ID.
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+# Fast DDS transports: shared memory with segments large enough for a batch of views.
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$SWARM_ROOT/fastdds.xml}"
 
 # --- the colcon workspace overlay (after `make setup`)
 _swarm_install=$SWARM_ROOT/install
