@@ -4,18 +4,23 @@
     python bench/bench_launch.py --robots 100 --mode per_robot --max-time 600
 
 Runs swarm-launch, samples the resident memory of it and all its child processes every
-0.5 s, and prints simulated seconds per wall second (lockstep runs as fast as it can) and
-the peak total RSS. Run with env.sh sourced.
+0.5 s, and prints simulated seconds per wall second (lockstep runs as fast as it can), the
+peak total RSS, the load average before the run, and how many answers the world counted as
+lost (a lockstep tick whose answers did not arrive within step_timeout). Run with env.sh
+sourced.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 import subprocess
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import psutil
 
@@ -60,6 +65,7 @@ def main() -> int:
         log_dir,
         *(f for item in args.set for f in ("--set", item)),
     ]
+    load = os.getloadavg()[0]
     started = time.monotonic()
     launcher = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     root, peak = psutil.Process(launcher.pid), 0
@@ -73,6 +79,7 @@ def main() -> int:
         return 1
     result = json.loads(out[-1])
     sim = result["steps"] / 60.0
+    lost = re.findall(r"(\d+) answers lost", (Path(log_dir) / "world.log").read_text())
     print(
         json.dumps(
             {
@@ -84,6 +91,8 @@ def main() -> int:
                 "real_time_factor": round(sim / result["wall_s"], 3),
                 "total_wall_s_with_startup": round(wall, 2),
                 "peak_rss_mb": round(peak / 2**20, 1),
+                "answers_lost": int(lost[-1]) if lost else None,
+                "load_before": round(load, 2),
                 "disconnected": result["disconnected"],
                 "logs": log_dir,
             }

@@ -1,4 +1,7 @@
-"""Benchmark radio.links on jittered hexagonal lattices (spacing 0.6 m) of 100/400/1600 robots.
+"""Benchmark radio.links on jittered hexagonal lattices (spacing 0.6 m) of 100 to 10,000 robots.
+
+Robot ids are shuffled over the lattice, as in a trial (placement is random). Times are the
+best of 5 rounds in thread CPU time, so that other processes on the machine count less.
 
 Run: .venv/bin/python bench/bench_radio.py
 """
@@ -24,22 +27,24 @@ def hex_lattice(n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def ms_per_call(positions: np.ndarray, repeats: int) -> float:
-    """Best-of-5 mean wall time of one links() call, ms."""
+    """Best-of-5 mean thread CPU time of one links() call, ms."""
     best = np.inf
     for _ in range(5):
-        start = time.perf_counter()
+        start = time.thread_time()
         for _ in range(repeats):
             links(positions, RANGE, RADIUS)
-        best = min(best, (time.perf_counter() - start) / repeats)
+        best = min(best, (time.thread_time() - start) / repeats)
     return best * 1e3
 
 
 def main() -> None:
     rng = np.random.default_rng(0)
-    for n in (100, 400, 1600):
-        pos = hex_lattice(n, rng)
+    for n in (100, 400, 1600, 10000):
+        pos = rng.permutation(hex_lattice(n, rng))
         receiver, _ = links(pos, RANGE, RADIUS)
-        print(f"n={n:5d}  links={len(receiver):6d}  {ms_per_call(pos, 200):.3f} ms/call")
+        per_call = ms_per_call(pos, max(2, 40000 // n))
+        per_robot = per_call / n * 1e6
+        print(f"n={n:5d}  links={len(receiver):6d}  {per_call:.3f} ms/call  {per_robot:.0f} ns/r")
 
 
 if __name__ == "__main__":
