@@ -262,3 +262,32 @@ def test_readme_experiment_tables_are_the_committed_results() -> None:
     )
     for line in compared.splitlines()[2:]:
         assert line in readme
+
+
+def test_breakage_table_gives_the_medians_of_where_trials_broke(tmp_path: Path) -> None:
+    path = tmp_path / "broke.csv"
+    writer = results.ResultWriter(path)
+    for seed, (detached, gap, leader) in enumerate(((3, 2.0, 1), (9, 4.0, 1), (30, 9.0, 0))):
+        writer.write(
+            trial_result(
+                strategy="stretch",
+                failure_rate=0.0,
+                seed=seed,
+                detached_robots=detached,
+                detached_leaders=leader,
+                gap_leader_m=gap,
+                gap_robots=2 + seed,
+                thin_share=0.1 * (seed + 1),
+                steiner_length=100.0,
+                tree_length=100.0 + 10 * seed,
+            ),
+            "c0ffee",
+            "test",
+        )
+    writer.close()
+    results.write_configs(path, {})
+    table = figures.breakage_table(results.load(path)).splitlines()
+    assert len(table) == 3
+    cells = [c.strip() for c in table[2].strip("|").split("|")]
+    assert cells == ["stretch", "0", "3", "9", "4.0", "3", "0.20", "67%", "1.100"]
+    assert figures.breakage_table(results.load(paper_like(tmp_path / "paper.csv"))) == ""

@@ -262,6 +262,37 @@ def summary_table(results: Results, by: list[str] = ()) -> str:
     return "\n".join(lines)
 
 
+BREAKAGE = (
+    ("detached_robots", "detached robots", "{:g}"),
+    ("gap_leader_m", "gap to nearest leader (m)", "{:.1f}"),
+    ("gap_robots", "robots near the gap", "{:g}"),
+    ("thin_share", "share with <= 2 neighbours", "{:.2f}"),
+)
+"""Columns of swarm_eval.diagnostics summarised by `breakage_table`: name, heading, format."""
+
+
+def breakage_table(results: Results, by: list[str] = ()) -> str:
+    """Markdown table of where the disconnected trials broke (medians per group), and the
+    swarm's own tree against the leaders' Steiner tree; empty if no row has diagnostics."""
+    axes = axes_of(list(by))
+    heading = [*(a.replace("_", " ") for a in axes), "n", *(h for _, h, _ in BREAKAGE)]
+    lines = [
+        "| " + " | ".join([*heading, "leader detached", "swarm tree / Steiner"]) + " |",
+        "|---|" + "---:|" * (len(heading) + 1),
+    ]
+    for key, members in group(results, axes).items():
+        broke = [r for r in members if r.get("detached_robots") is not None]
+        if not broke:
+            continue
+        cells = [label(v) for v in key] + [str(len(broke))]
+        cells += [form.format(np.median(values(broke, name))) for name, _, form in BREAKAGE]
+        cells.append(f"{np.mean([r['detached_leaders'] > 0 for r in broke]):.0%}")
+        excess = [r["tree_length"] / r["steiner_length"] for r in broke]
+        cells.append(f"{np.nanmedian(excess):.3f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) if len(lines) > 2 else ""
+
+
 def compare_argument(text: str) -> tuple[str, Any, Any]:
     """argparse type: 'A,B' (two strategies) or 'KEY=A,B' (two values of KEY)."""
     key, sep, pair = text.rpartition("=")
@@ -306,6 +337,10 @@ def main(argv: list[str] | None = None) -> int:
         for path in paths:
             print(f"swarm-figure: wrote {path}", file=sys.stderr)
         print(summary_table(results, args.by))
+        breakage = breakage_table(results, args.by)
+        if breakage:
+            print()
+            print(breakage)
         if args.compare:
             print()
             print(comparison_table(results, args.compare, axes_of(args.by), args.metric))
