@@ -291,3 +291,18 @@ def test_breakage_table_gives_the_medians_of_where_trials_broke(tmp_path: Path) 
     cells = [c.strip() for c in table[2].strip("|").split("|")]
     assert cells == ["stretch", "0", "3", "9", "4.0", "3", "0.20", "67%", "1.100"]
     assert figures.breakage_table(results.load(paper_like(tmp_path / "paper.csv"))) == ""
+
+
+def test_figure_reads_several_results_files_as_one(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    paper = paper_like(tmp_path / "paper.csv")
+    ours = write_trials(
+        tmp_path / "ours.csv",
+        [({"strategy": "stretch", "failure_rate": 0.0}, seed, 0.35) for seed in range(5)],
+    )
+    assert figures.main([str(paper), str(ours), "--out", str(tmp_path / "both")]) == 0
+    table = capsys.readouterr().out
+    assert "| stretch | 0 | 5 | 5 | 0.350 [0.350, 0.350]" in table
+    assert "| all | 0 | 5 |" in table
+    assert (tmp_path / "both.png").exists()

@@ -12,6 +12,7 @@ rate); the table has a row per group. `--compare A,B` (strategies) or `--compare
 
     swarm-figure results.csv --out results     # writes results.png, results.pdf, prints table
     swarm-figure results.csv --by weight_leader --compare weight_leader=1,2
+    swarm-figure paper.csv ours.csv --out both  # several files read as one
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from matplotlib.ticker import FormatStrFormatter
 
 from swarm_eval.comparison import comparison_table
 from swarm_eval.evaluation import APPROXIMATION_RATIO
-from swarm_eval.results import Results, Row, differing_keys, group, load
+from swarm_eval.results import Results, Row, combined, differing_keys, group, load
 from swarm_robot.params import STRATEGIES
 
 OKABE_ITO = ("#D55E00", "#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
@@ -311,8 +312,12 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    ap.add_argument("results", type=Path, help="CSV written by swarm-sweep")
-    ap.add_argument("--out", type=Path, help="output stem (default: the CSV's path without .csv)")
+    ap.add_argument(
+        "results", type=Path, nargs="+", help="CSV(s) written by swarm-sweep, read as one"
+    )
+    ap.add_argument(
+        "--out", type=Path, help="output stem (default: the first CSV's path without .csv)"
+    )
     ap.add_argument(
         "--by",
         action="append",
@@ -329,11 +334,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--metric", default="ratio_all", help="column compared (default ratio_all)")
     args = ap.parse_args(argv)
     try:
-        results = load(args.results)
+        results = combined([load(path) for path in args.results])
         groups = group(results, axes_of(args.by))
         for warning in [*results.warnings, *pooling_warnings(results, groups)]:
             print(f"swarm-figure: warning: {warning}", file=sys.stderr)
-        paths = performance_figure(results, args.out or args.results.with_suffix(""), args.by)
+        stem = args.out or args.results[0].with_suffix("")
+        paths = performance_figure(results, stem, args.by)
         for path in paths:
             print(f"swarm-figure: wrote {path}", file=sys.stderr)
         print(summary_table(results, args.by))

@@ -203,6 +203,14 @@ def load(path: str | Path) -> Results:
     return Results(rows, read_configs(path), warnings, header)
 
 
+def combined(parts: list[Results]) -> Results:
+    """The rows of several results files as one (e.g. the paper's strategies and ours, swept
+    into files of their own): rows in order, sidecars merged, warnings kept."""
+    rows = [row for part in parts for row in part.rows]
+    configs = {key: value for part in parts for key, value in part.configs.items()}
+    return Results(rows, configs, [w for part in parts for w in part.warnings])
+
+
 class ResultWriter:
     """Appends one row per trial and flushes it to disk at once; the header if the file is new.
 
