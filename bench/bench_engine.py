@@ -17,7 +17,7 @@ wall time the process had a processor (cpu st/s: steps per second of process tim
 machine compare ratios measured in one run, or the best of alternating runs, not numbers of
 different sessions.
 
-Run: .venv/bin/python bench/bench_engine.py [--robots 100 400 1600] [--profile]
+Run: .venv/bin/python bench/bench_engine.py [--robots 100 400 1600 10000] [--profile]
 """
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def measure(robots: int, warmup: int, ticks: int, profile: bool) -> dict[str, fl
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--robots", type=int, nargs="+", default=[100, 400, 1600])
+    parser.add_argument("--robots", type=int, nargs="+", default=[100, 400, 1600, 10000])
     parser.add_argument("--warmup", type=int, default=300, help="untimed ticks first")
     parser.add_argument("--ticks", type=int, default=300, help="timed ticks")
     parser.add_argument("--profile", action="store_true", help="print the top cProfile entries")

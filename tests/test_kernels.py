@@ -22,6 +22,8 @@ from swarm_eval.engine import Trial
 from swarm_robot.local_view import Broadcast
 from swarm_robot.neighbourhood import next_by_bearing, segment_sum, segments
 
+REPO = Path(__file__).resolve().parents[1]
+
 TICKS = 130
 """Past the controller's 100 warm-up ticks, so that every force acts."""
 
@@ -56,6 +58,50 @@ def test_plain_python_and_compiled_rules_agree_bit_for_bit(tmp_path):
     assert (a["thickness"] > 0).any() and (a["density"] > 0).any()
     for name in a.files:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+
+
+CACHE_PROBE = """
+from dataclasses import replace
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from swarm_eval.config import load_trial
+from swarm_eval.engine import Trial
+from swarm_robot import boundary, controller, density, flocking, gabriel, leader, local_view
+from swarm_robot import neighbourhood, smoothing, tension, thickness, wire
+from swarm_robot.params import ControllerParams
+from swarm_world.medium import distinct_heard, select
+
+scenario, params = load_trial(None, strategy="all", robots=20, leaders=2, seed=1)
+trial = Trial(scenario, params)
+for _ in range(3):
+    trial.step()
+view = replace(trial.medium.views(trial.world.sense(), trial.broadcasts, 0), tick=1000)
+ids = np.arange(view.robots)
+heard_ids, heard_row, heard = distinct_heard(view)
+_, batch = wire.view_from_msg(wire.view_to_msg(ids, view, heard_ids, heard_row, heard), view.own)
+one = select(view, np.array([3]))
+single = wire.single_view_from_msg(wire.single_view_to_msg(3, one), one.own)
+for v in (view, batch, single):
+    controller.step(v, ControllerParams.preset("all"))
+modules = (boundary, controller, density, flocking, gabriel, leader, local_view, neighbourhood,
+           smoothing, tension, thickness)
+kernels = [k for m in modules for k in vars(m).values() if isinstance(k, CPUDispatcher)]
+print(len(kernels), sum(sum(k.stats.cache_hits.values()) for k in kernels),
+      sum(sum(k.stats.cache_misses.values()) for k in kernels))
+"""
+
+
+def test_a_fresh_process_loads_every_kernel_from_the_cache_for_engine_and_wire_views():
+    """After tools/warm_kernels.py (make setup) a new process compiles nothing, whether its
+    views come from the engine, a LocalViewBatch or a single robot's LocalView message."""
+    subprocess.run([sys.executable, "tools/warm_kernels.py"], cwd=REPO, check=True, timeout=600)
+    probe = subprocess.run(
+        [sys.executable, "-c", CACHE_PROBE], capture_output=True, text=True, timeout=600
+    )
+    assert probe.returncode == 0, probe.stderr
+    kernels, hits, misses = (int(word) for word in probe.stdout.split())
+    assert kernels >= 15 and hits >= 10
+    assert misses == 0
 
 
 @pytest.mark.parametrize("seed", range(5))

@@ -1,26 +1,39 @@
 """Compile the controller's kernels into numba's cache, so that no process compiles them.
 
-`make setup` runs it. The kernels are compiled for the argument types of the first call and
-cached in `__pycache__` next to their source (swarm_robot/swarm_robot, also behind colcon's
---symlink-install); a changed source file is compiled again at its first use. One small
-headless trial gives views of the layout every producer delivers (`LocalView.compiled_layout`);
-each strategy then decides once past the warm-up, so that every kernel runs.
+`make setup` runs it with --fresh whenever a module of swarm_robot/swarm_robot changed. The
+kernels are compiled for the argument types of the first call and cached in `__pycache__`
+next to their source (also behind colcon's --symlink-install). numba notices a changed source
+file only for the functions defined in it, not for their callers in other modules (a kernel
+calling `neighbourhood.segment_sum` keeps the old one compiled in), so --fresh first deletes
+the package's whole cache. One small headless trial gives views of the layout every producer
+delivers (`LocalView.compiled_layout`); each strategy then decides once past the warm-up, so
+that every kernel runs.
 
-Run: .venv/bin/python tools/warm_kernels.py
+Run: .venv/bin/python tools/warm_kernels.py [--fresh]
 """
 
 from __future__ import annotations
 
+import argparse
 import time
 from dataclasses import replace
+from pathlib import Path
 
+import swarm_robot
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
 from swarm_robot import controller
 from swarm_robot.params import STRATEGIES, ControllerParams
 
+CACHE = Path(swarm_robot.__file__).resolve().parent / "__pycache__"
+
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--fresh", action="store_true", help="delete the cache first")
+    if parser.parse_args().fresh:
+        for path in (*CACHE.glob("*.nbi"), *CACHE.glob("*.nbc")):
+            path.unlink()
     start = time.perf_counter()
     scenario, params = load_trial(None, strategy="all", robots=30, leaders=2, message_loss=0.1)
     trial = Trial(scenario, params)
