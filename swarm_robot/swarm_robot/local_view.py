@@ -13,13 +13,13 @@ Vectors inside a broadcast are in the *sender's* body frame; rules rotate them b
 
 What a link hears is usually one row of a table of broadcasts (each neighbour's broadcast once,
 heard on all its links): `Heard` is such a per-link Broadcast that gathers a field from the
-table only when a rule reads it, and `Broadcast.at` reads a field at a few links only.
+table only when it is read, and the rules' kernels read link e's field straight from the
+table at row rows[e] (`table_rows`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -27,38 +27,6 @@ from numba import njit
 
 HOPS_UNKNOWN = int(np.iinfo(np.int32).max)
 """Hop count of a robot that has not heard of the leader or boundary (also on the wire)."""
-
-
-def at(
-    values: np.ndarray, link: np.ndarray, fill: float | int = 0, column: np.ndarray | None = None
-) -> np.ndarray:
-    """values[link] (or values[link, column]) for link indices, `fill` where link = -1, also
-    when there are no links at all (E = 0)."""
-    return at_each((values,), link, (fill,), column)[0]
-
-
-def at_each(
-    arrays: Sequence[np.ndarray],
-    link: np.ndarray,
-    fills: Sequence[float | int],
-    column: np.ndarray | None = None,
-) -> list[np.ndarray]:
-    """[at(values, link, fill, column) for each array and fill], the indices worked out once
-    (with `column`, all arrays have the same second dimension)."""
-    if column is not None:
-        width = arrays[0].shape[1]
-        arrays = [a.reshape(a.shape[0] * width, *a.shape[2:]) for a in arrays]
-        link = np.where(link >= 0, link * width + column, -1)
-    if arrays[0].shape[0] == 0:
-        return [
-            np.full((*link.shape, *a.shape[1:]), f, dtype=a.dtype)
-            for a, f in zip(arrays, fills, strict=True)
-        ]
-    safe, missing = np.maximum(link, 0), link < 0
-    picked = [a.take(safe, axis=0) for a in arrays]
-    for values, fill in zip(picked, fills, strict=True):
-        values[missing] = fill
-    return picked
 
 
 @njit(cache=True)
@@ -156,16 +124,6 @@ class Broadcast:
         for f in fields(self):
             getattr(self, f.name)[rows] = getattr(other, f.name)
 
-    def at(
-        self,
-        names: Sequence[str],
-        link: np.ndarray,
-        fills: Sequence[float | int],
-        column: np.ndarray | None = None,
-    ) -> list[np.ndarray]:
-        """Fields `names` at rows `link` (and `column`), `fills` where link = -1 (`at_each`)."""
-        return at_each([getattr(self, name) for name in names], link, fills, column)
-
     def valid_rows(self) -> np.ndarray:
         """(n,) bool: rows whose numbers are finite and in range; others must be ignored.
 
@@ -221,16 +179,6 @@ class Heard(Broadcast):
 
     def put(self, rows: np.ndarray, other: Broadcast) -> None:
         raise TypeError("heard broadcasts are read-only")
-
-    def at(
-        self,
-        names: Sequence[str],
-        link: np.ndarray,
-        fills: Sequence[float | int],
-        column: np.ndarray | None = None,
-    ) -> list[np.ndarray]:
-        rows = at(self.rows, link, -1)
-        return at_each([getattr(self.table, name) for name in names], rows, fills, column)
 
     def valid_rows(self) -> np.ndarray:
         return self.table.valid_rows()[self.rows]
