@@ -5,9 +5,9 @@ kernels are compiled for the argument types of the first call and cached in `__p
 next to their source (also behind colcon's --symlink-install). numba notices a changed source
 file only for the functions defined in it, not for their callers in other modules (a kernel
 calling `neighbourhood.segment_sum` keeps the old one compiled in), so --fresh first deletes
-the package's whole cache. One small headless trial gives views of the layout every producer
-delivers (`LocalView.compiled_layout`); each strategy then decides once past the warm-up, so
-that every kernel runs.
+the package's whole cache. Each strategy then decides once for a made-up batch
+(`controller.warm_up`), in the one layout every producer's views are brought to
+(`LocalView.compiled_layout`).
 
 Run: .venv/bin/python tools/warm_kernels.py [--fresh]
 """
@@ -16,12 +16,9 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import swarm_robot
-from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
 from swarm_robot import controller
 from swarm_robot.params import STRATEGIES, ControllerParams
 
@@ -35,14 +32,8 @@ def main() -> None:
         for path in (*CACHE.glob("*.nbi"), *CACHE.glob("*.nbc")):
             path.unlink()
     start = time.perf_counter()
-    scenario, params = load_trial(None, strategy="all", robots=30, leaders=2, message_loss=0.1)
-    trial = Trial(scenario, params)
-    for _ in range(3):
-        trial.step()
-    view = trial.medium.views(trial.world.sense(), trial.broadcasts, trial.tick)
-    late = replace(view, tick=params.warmup_ticks)
     for strategy in STRATEGIES:
-        controller.step(late, ControllerParams.preset(strategy))
+        controller.warm_up(5, ControllerParams.preset(strategy))
     spent = time.perf_counter() - start
     print(f"warm_kernels: the controller's kernels compiled or loaded in {spent:.1f} s")
 

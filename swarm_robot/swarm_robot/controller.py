@@ -20,7 +20,7 @@ import numpy as np
 from swarm_robot import boundary, density, leader, thickness
 from swarm_robot.flocking import flocking_force
 from swarm_robot.gabriel import gabriel_links
-from swarm_robot.local_view import Broadcast, LocalView
+from swarm_robot.local_view import Broadcast, Heard, LocalView
 from swarm_robot.neighbourhood import Neighbourhood, kernel
 from swarm_robot.params import ControllerParams
 from swarm_robot.smoothing import smoothed
@@ -96,6 +96,30 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
         p.max_speed,
     )
     return Decision(out.command.copy(), out, ignored)
+
+
+def warm_up(leaders: int, p: ControllerParams) -> None:
+    """Decide once for a made-up batch (four robots on a square, robot 0 leader 0, past the
+    warm-up ticks), so that every kernel `p` needs is compiled or loaded from numba's cache
+    now and not at the first real tick (a robots node does this before it joins)."""
+    corners = np.array([[0.0, 0.0], [0.6, 0.0], [0.6, 0.6], [0.0, 0.6]])
+    receiver, sender = np.nonzero(~np.eye(4, dtype=bool))
+    rel_pos = corners[sender] - corners[receiver]
+    own = Broadcast.initial(4, leaders)
+    view = LocalView(
+        velocity=np.zeros((4, 2)),
+        omega=np.zeros(4),
+        leader=np.array([0, -1, -1, -1]),
+        leader_command=np.zeros((4, 2)),
+        own=own,
+        edge_robot=receiver,
+        neighbour_id=sender,
+        rel_pos=rel_pos,
+        rel_heading=np.zeros(receiver.size),
+        heard=Heard(own, sender),
+        tick=p.warmup_ticks,
+    )
+    step(view, p)
 
 
 @dataclass

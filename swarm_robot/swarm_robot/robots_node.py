@@ -83,6 +83,7 @@ class RobotsNode(Node):
             self.create_subscription(
                 LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.STREAM
             )
+        controller.warm_up(self.leaders, self.params)
         self.announce()
         self.get_logger().info(
             f"{self.process}: robots {first}..{first + count - 1}, strategy {strategy}, "
