@@ -13,51 +13,38 @@ Vectors inside a broadcast are in the *sender's* body frame; rules rotate them b
 
 What a link hears is usually one row of a table of broadcasts (each neighbour's broadcast once,
 heard on all its links): `Heard` is such a per-link Broadcast that gathers a field from the
-table only when a rule reads it, and `Broadcast.at` reads a field at a few links only.
+table only when it is read, and the rules' kernels read link e's field straight from the
+table at row rows[e] (`table_rows`).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
+from numba import njit
 
 HOPS_UNKNOWN = int(np.iinfo(np.int32).max)
 """Hop count of a robot that has not heard of the leader or boundary (also on the wire)."""
 
 
-def at(
-    values: np.ndarray, link: np.ndarray, fill: float | int = 0, column: np.ndarray | None = None
-) -> np.ndarray:
-    """values[link] (or values[link, column]) for link indices, `fill` where link = -1, also
-    when there are no links at all (E = 0)."""
-    return at_each((values,), link, (fill,), column)[0]
+@njit(cache=True)
+def _finite_rows(values: np.ndarray, ok: np.ndarray) -> None:
+    """ok[i] &= the sum of row i of the floats `values` (n, k) is finite."""
+    for i in range(values.shape[0]):
+        total = 0.0
+        for j in range(values.shape[1]):
+            total += values[i, j]
+        ok[i] &= np.isfinite(total)
 
 
-def at_each(
-    arrays: Sequence[np.ndarray],
-    link: np.ndarray,
-    fills: Sequence[float | int],
-    column: np.ndarray | None = None,
-) -> list[np.ndarray]:
-    """[at(values, link, fill, column) for each array and fill], the indices worked out once
-    (with `column`, all arrays have the same second dimension)."""
-    if column is not None:
-        width = arrays[0].shape[1]
-        arrays = [a.reshape(a.shape[0] * width, *a.shape[2:]) for a in arrays]
-        link = np.where(link >= 0, link * width + column, -1)
-    if arrays[0].shape[0] == 0:
-        return [
-            np.full((*link.shape, *a.shape[1:]), f, dtype=a.dtype)
-            for a, f in zip(arrays, fills, strict=True)
-        ]
-    safe, missing = np.maximum(link, 0), link < 0
-    picked = [a.take(safe, axis=0) for a in arrays]
-    for values, fill in zip(picked, fills, strict=True):
-        values[missing] = fill
-    return picked
+@njit(cache=True)
+def _nonnegative_rows(values: np.ndarray, ok: np.ndarray) -> None:
+    """ok[i] &= no entry of row i of the integers `values` (n, k) is negative."""
+    for i in range(values.shape[0]):
+        for j in range(values.shape[1]):
+            ok[i] &= values[i, j] >= 0
 
 
 @dataclass
@@ -137,16 +124,6 @@ class Broadcast:
         for f in fields(self):
             getattr(self, f.name)[rows] = getattr(other, f.name)
 
-    def at(
-        self,
-        names: Sequence[str],
-        link: np.ndarray,
-        fills: Sequence[float | int],
-        column: np.ndarray | None = None,
-    ) -> list[np.ndarray]:
-        """Fields `names` at rows `link` (and `column`), `fills` where link = -1 (`at_each`)."""
-        return at_each([getattr(self, name) for name in names], link, fills, column)
-
     def valid_rows(self) -> np.ndarray:
         """(n,) bool: rows whose numbers are finite and in range; others must be ignored.
 
@@ -155,16 +132,20 @@ class Broadcast:
         ok = np.ones(len(self), bool)
         for f in fields(self):
             value = getattr(self, f.name)
-            if value.ndim > 1 and value.dtype.kind == "f":
-                value = value.reshape(len(self), math.prod(value.shape[1:])).sum(axis=1)
+            rows = value.reshape(len(self), math.prod(value.shape[1:]))
             if value.dtype.kind == "f":
-                ok &= np.isfinite(value)
+                _finite_rows(rows, ok)
             elif value.dtype.kind == "i":
-                ok &= (value >= 0) if value.ndim == 1 else (value >= 0).all(axis=1)
+                _nonnegative_rows(rows, ok)
         return ok
 
     def copy(self) -> Broadcast:
         return Broadcast(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+
+    def table_rows(self) -> tuple[Broadcast, np.ndarray]:
+        """(table, rows): row e of these broadcasts is row rows[e] of table (here itself).
+        Kernels read heard fields as table.field[rows[e]] without a per-link copy."""
+        return self, np.arange(len(self))
 
 
 class Heard(Broadcast):
@@ -199,18 +180,11 @@ class Heard(Broadcast):
     def put(self, rows: np.ndarray, other: Broadcast) -> None:
         raise TypeError("heard broadcasts are read-only")
 
-    def at(
-        self,
-        names: Sequence[str],
-        link: np.ndarray,
-        fills: Sequence[float | int],
-        column: np.ndarray | None = None,
-    ) -> list[np.ndarray]:
-        rows = at(self.rows, link, -1)
-        return at_each([getattr(self.table, name) for name in names], rows, fills, column)
-
     def valid_rows(self) -> np.ndarray:
         return self.table.valid_rows()[self.rows]
+
+    def table_rows(self) -> tuple[Broadcast, np.ndarray]:
+        return self.table, np.ascontiguousarray(self.rows, np.int64)
 
 
 _FIELDS = frozenset(f.name for f in fields(Broadcast))
@@ -253,6 +227,14 @@ class LocalView:
     def links(self) -> int:
         return self.edge_robot.shape[0]
 
+    def compiled_layout(self) -> LocalView:
+        """The same view with int64 indices and float64 numbers, C-contiguous: the one layout
+        the kernels are compiled (and cached) for, whichever producer made the view. Arrays
+        already in it are kept, not copied."""
+        index = {name: np.ascontiguousarray(getattr(self, name), np.int64) for name in _INDICES}
+        number = {name: np.ascontiguousarray(getattr(self, name), np.float64) for name in _NUMBERS}
+        return replace(self, **index, **number)
+
     def only_links(self, keep: np.ndarray) -> LocalView:
         """The same view with only the links where `keep` (E,) is true."""
         return replace(
@@ -263,3 +245,7 @@ class LocalView:
             rel_heading=self.rel_heading[keep],
             heard=self.heard.take(keep),
         )
+
+
+_INDICES = ("leader", "edge_robot", "neighbour_id")
+_NUMBERS = ("velocity", "omega", "leader_command", "rel_pos", "rel_heading")

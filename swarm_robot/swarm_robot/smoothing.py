@@ -14,20 +14,20 @@ from odometry). Zero-mean noise in u_k shrinks by sqrt((1 - s) / (1 + s)); s = 0
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import turned
-from swarm_robot.params import ControllerParams
+from swarm_robot.neighbourhood import kernel
 
 
-def smoothed(view: LocalView, command: np.ndarray, p: ControllerParams) -> np.ndarray:
-    """(B, 2) m/s, the commands `command` (B, 2) blended with each robot's last command."""
-    if p.command_smoothing == 0.0:
-        return command
-    turn = -view.omega / p.tick_rate
-    last_x, last_y = turned(
-        view.own.command[:, 0], view.own.command[:, 1], np.cos(turn), np.sin(turn)
+@kernel
+def smoothed(
+    cx: float, cy: float, last_x: float, last_y: float, turn: float, share: float
+) -> tuple[float, float]:
+    """The command (cx, cy) m/s blended with the last one, turned by -turn (rad, this tick's
+    own turn omega / tick_rate) into this tick's frame:
+    share * R(-turn) last + (1 - share) * command."""
+    c, s = math.cos(-turn), math.sin(-turn)
+    return (
+        share * (c * last_x - s * last_y) + (1.0 - share) * cx,
+        share * (s * last_x + c * last_y) + (1.0 - share) * cy,
     )
-    last = np.column_stack((last_x, last_y))
-    return p.command_smoothing * last + (1.0 - p.command_smoothing) * command
