@@ -12,7 +12,8 @@ from swarm_robot import boundary, controller, density, leader
 from swarm_robot.gabriel import gabriel_links
 from swarm_robot.local_view import HOPS_UNKNOWN, Broadcast
 from swarm_robot.neighbourhood import Neighbourhood
-from swarm_robot.params import ControllerParams, ParameterError
+from swarm_robot.params import ControllerParams
+from swarm_robot.schema import ConfigError
 
 ALL = ControllerParams.preset("all")
 
@@ -220,7 +221,7 @@ def test_command_smoothing_blends_the_last_command_turned_into_the_new_frame():
     last = 0.3 * np.array([np.cos(-0.1), np.sin(-0.1)])
     np.testing.assert_allclose(smooth.command, 0.75 * last + 0.25 * raw.command, atol=1e-12)
     assert np.array_equal(smooth.broadcast.command, smooth.command)
-    with pytest.raises(ParameterError, match="command_smoothing"):
+    with pytest.raises(ConfigError, match="command_smoothing"):
         ALL.replace(command_smoothing=1.0)
 
 

@@ -151,5 +151,5 @@ def test_unreadable_or_malformed_yaml(tmp_path, text):
 
 
 def test_missing_yaml_file(tmp_path):
-    with pytest.raises(ConfigError, match="unreadable"):
+    with pytest.raises(ConfigError, match="cannot read"):
         Scenario.from_yaml(tmp_path / "nope.yaml")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,26 +21,51 @@ from geometry_msgs.msg import Point
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from swarm_eval.config import output_file
 from swarm_eval.evaluation import Evaluator, Outcome
 from swarm_msgs.msg import DisconnectionReport, GroundTruth
-from swarm_robot import topics
-from swarm_world.scenario import ConfigError, Scenario
+from swarm_robot import ros_params, topics
+from swarm_robot.schema import ConfigError, Limit, Relation, Schema
+from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
+from swarm_world.scenario import Scenario
+
+SCENARIO_KEYS = ("strategy", "seed", "failure_rate", "warmup_ticks", "max_time", "tick_rate")
+"""The Scenario keys the evaluator reads (the rest comes with the ground truth)."""
+
+
+@dataclass(frozen=True)
+class EvaluatorOptions:
+    """The evaluator's own parameters; see OPTIONS."""
+
+    result_path: str = ""
+
+    def __post_init__(self) -> None:
+        OPTIONS.validate(self)
+
+
+def _writable(o: EvaluatorOptions) -> str | None:
+    if not o.result_path:
+        return None
+    try:
+        output_file("result_path", o.result_path)
+    except ConfigError as error:
+        return f"a writable file path ({error.problem})"
+    return None
+
+
+OPTIONS = Schema(
+    EvaluatorOptions,
+    {"result_path": Limit("result JSON file written at the end (empty: none)")},
+    (Relation("result_path", _writable),),
+)
 
 
 class EvaluatorNode(Node):
     def __init__(self) -> None:
         super().__init__("evaluator")
-        keys = {
-            "strategy": "all",
-            "seed": 0,
-            "failure_rate": 0.0,
-            "warmup_ticks": 100,
-            "max_time": 600.0,
-            "tick_rate": 60,
-        }
-        values = {k: self.declare_parameter(k, v).value for k, v in keys.items()}
+        values = ros_params.declare(self, SCENARIO_SCHEMA, names=SCENARIO_KEYS)
         self.scenario = Scenario.from_dict(values)
-        self.result_path = self.declare_parameter("result_path", "").value
+        self.result_path = EvaluatorOptions(**ros_params.declare(self, OPTIONS)).result_path
         self.evaluator: Evaluator | None = None
         self.outcome: Outcome | None = None
         self.final: GroundTruth | None = None
@@ -134,12 +160,8 @@ class EvaluatorNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    try:
-        node = EvaluatorNode()
-    except ConfigError as error:
-        print(f"evaluator: bad parameter: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = ros_params.start_node("evaluator", argv, EvaluatorNode)
+    if node is None:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)

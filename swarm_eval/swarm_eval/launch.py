@@ -21,11 +21,21 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
-
-from swarm_eval.config import add_trial_arguments, trial_overrides
-from swarm_robot.params import ControllerParams, ParameterError
-from swarm_world.scenario import ConfigError, Scenario
+from swarm_eval import config
+from swarm_eval.config import ArgumentParser, add_trial_arguments, trial_overrides
+from swarm_eval.evaluator_node import OPTIONS as EVALUATOR_OPTIONS
+from swarm_eval.evaluator_node import EvaluatorOptions
+from swarm_eval.recorder_node import OPTIONS as RECORDER_OPTIONS
+from swarm_eval.recorder_node import RecorderOptions
+from swarm_robot import ros_params
+from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
+from swarm_robot.robots_node import OPTIONS as ROBOTS_OPTIONS
+from swarm_robot.robots_node import RobotsOptions
+from swarm_robot.schema import ConfigError, Key, dump_yaml, load_yaml
+from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
+from swarm_world.scenario import Scenario
+from swarm_world.world_node import OPTIONS as WORLD_OPTIONS
+from swarm_world.world_node import WorldOptions
 
 WORLDS = ("world", "ideal_world")
 
@@ -58,13 +68,15 @@ class Process:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="swarm-launch",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument(
-        "--params-file", help="ROS 2 params YAML (default: swarm_eval/config/<strategy>.yaml)"
+        "--params-file",
+        help="ROS 2 params YAML with one '/**' section (default: swarm_eval/config/all.yaml, "
+        "the paper's trial; --strategy and the other options override its keys)",
     )
     add_trial_arguments(ap)
     ap.add_argument("--processes", type=int, default=2, help="robot processes (default 2)")
@@ -80,70 +92,118 @@ def parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="extra parameter for every node, e.g. --set weight_tension=4.0",
+        help="parameter for every node, e.g. --set weight_tension=4.0 or --set "
+        "'leader_params={angles: [0, 3.14]}': any Scenario, controller, world, robots or "
+        "recorder key (" + ", ".join(sorted(set(_settable()))) + ")",
     )
     return ap
 
 
+LAUNCHER_KEYS = {
+    "use_sim_time": "swarm-launch sets it",
+    "mode": "use --mode (robots) or --realtime (world)",
+    "first_id": "use --processes",
+    "count": "use --processes",
+    "process_name": "use --processes",
+    "result_path": "use --result",
+    "bag": "use --bag",
+}
+"""Node parameters that swarm-launch sets itself, and how to change them."""
+
+SCHEMAS = (
+    SCENARIO_SCHEMA,
+    CONTROLLER_SCHEMA,
+    WORLD_OPTIONS,
+    ROBOTS_OPTIONS,
+    RECORDER_OPTIONS,
+    EVALUATOR_OPTIONS,
+)
+"""Every node's parameters: what a params file and --set may hold."""
+
+
+def _settable() -> list[str]:
+    return [n for schema in SCHEMAS for n in schema.keys if n not in LAUNCHER_KEYS]
+
+
+def parameter_key(name: str) -> Key:
+    """The schema key of a parameter that --set or a params file may give."""
+    if name in LAUNCHER_KEYS:
+        raise ConfigError(name, f"set by swarm-launch; {LAUNCHER_KEYS[name]}")
+    for schema in SCHEMAS:
+        if name in schema:
+            return schema.keys[name]
+    raise ConfigError(
+        str(name), f"unknown parameter; allowed: {', '.join(sorted(set(_settable())))}"
+    )
+
+
+def params_file_section(path: str) -> dict:
+    """The parameters of the '/**' section of a ROS 2 params file, the only section that
+    swarm-launch passes on (to every node)."""
+    data = load_yaml(path, "--params-file")
+    where = f"{path} must hold '/**: {{ros__parameters: {{key: value}}}}'"
+    if not isinstance(data, dict):
+        raise ConfigError("--params-file", f"{where}, not a {type(data).__name__}")
+    if "/**" not in data:
+        hint = " (a trial YAML goes to swarm-sim or swarm-sweep --config)" if data else ""
+        raise ConfigError("--params-file", f"{where}{hint}")
+    other = sorted(str(k) for k in data if k != "/**")
+    if other:
+        raise ConfigError("--params-file", f"section {other[0]!r} not supported; {where}")
+    section = data["/**"]
+    if not isinstance(section, dict) or set(section) != {"ros__parameters"}:
+        raise ConfigError("--params-file", where)
+    params = section["ros__parameters"] or {}
+    if not isinstance(params, dict):
+        raise ConfigError("--params-file", where)
+    return params
+
+
 def shared_parameters(args: argparse.Namespace) -> dict:
-    """Parameters for every node: the params file's /** section, then the command line."""
-    path = args.params_file or default_params(args.strategy or "all")
-    try:
-        data = yaml.safe_load(Path(path).read_text()) or {}
-    except (OSError, yaml.YAMLError) as error:
-        raise ConfigError(f"params file {path}: {error}") from error
-    shared = dict((data.get("/**") or {}).get("ros__parameters") or {})
+    """Parameters for every node: the params file's /** section, then the command line;
+    each checked and typed by its schema, and all of them together by every node's."""
+    path = args.params_file or default_params()
+    shared = {}
+    for name, value in params_file_section(path).items():
+        shared[name] = ros_params.from_ros(parameter_key(name), value)
     shared.update(trial_overrides(args))
     for item in args.set:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ConfigError(f"--set {item!r}: expected KEY=VALUE")
-        shared[key] = yaml.safe_load(value)
-    check_keys(shared)
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise ConfigError("--set", f"{item!r}: expected KEY=VALUE")
+        shared[name] = parameter_key(name).parse(text)
+    check_nodes(shared, args)
     if args.processes < 1:
-        raise ConfigError("--processes: must be >= 1")
+        raise ConfigError("--processes", f"{args.processes} not allowed; must be >= 1")
     return shared
 
 
-NODE_KEYS = {
-    "use_sim_time",
-    "step_timeout",
-    "robot_timeout",
-    "start_timeout",
-    "truth_every",
-    "markers_every",
-    "silence_timeout",
-    "result_path",
-    "bag",
-    "topics",
-    "all_topics",
-}
+def check_nodes(shared: dict, args: argparse.Namespace) -> None:
+    """What every node will make of `shared`, checked before anything starts."""
+
+    def only(schema) -> dict:
+        return {k: v for k, v in shared.items() if k in schema}
+
+    scenario = Scenario.from_dict(only(SCENARIO_SCHEMA))
+    config.controller_params(
+        scenario, {k: v for k, v in only(CONTROLLER_SCHEMA).items() if k not in config.SHARED}
+    )
+    WorldOptions(**only(WORLD_OPTIONS))
+    RobotsOptions(**only(ROBOTS_OPTIONS))
+    if args.bag:
+        RecorderOptions(**only(RECORDER_OPTIONS), bag=args.bag)
+        if Path(args.bag).is_dir() and any(Path(args.bag).iterdir()):
+            raise ConfigError("--bag", f"{args.bag} exists and is not empty")
+    if args.log_dir:
+        config.output_dir("--log-dir", args.log_dir)
+    if args.result:
+        EvaluatorOptions(result_path=str(config.output_file("--result", args.result)))
 
 
-def check_keys(shared: dict) -> None:
-    """Reject unknown keys and bad values before anything starts."""
-    world = set(Scenario.__dataclass_fields__)
-    rules = set(ControllerParams.__dataclass_fields__)
-    unknown = sorted(set(shared) - world - rules - NODE_KEYS)
-    if unknown:
-        raise ConfigError(
-            f"{unknown[0]}: unknown parameter; allowed: scenario keys "
-            f"({', '.join(sorted(world))}), controller keys (see "
-            f"swarm_robot.params) and {', '.join(sorted(NODE_KEYS))}"
-        )
-    Scenario.from_dict({k: v for k, v in shared.items() if k in world})
-    try:
-        ControllerParams.preset(
-            shared.get("strategy", "all"), **{k: v for k, v in shared.items() if k in rules}
-        )
-    except (ParameterError, TypeError) as error:
-        raise ConfigError(f"controller: {error}") from error
-
-
-def default_params(strategy: str) -> str:
+def default_params() -> str:
     from ament_index_python.packages import get_package_share_directory
 
-    return str(Path(get_package_share_directory("swarm_eval")) / "config" / f"{strategy}.yaml")
+    return str(Path(get_package_share_directory("swarm_eval")) / "config" / "all.yaml")
 
 
 def plan(
@@ -287,7 +347,8 @@ def main(argv: list[str] | None = None) -> int:
     result = Path(args.result or log_dir / "result.json")
     result.unlink(missing_ok=True)
     params_path = log_dir / "params.yaml"
-    params_path.write_text(yaml.safe_dump({"/**": {"ros__parameters": shared}}))
+    ros = {name: ros_params.to_ros(parameter_key(name), v) for name, v in shared.items()}
+    params_path.write_text(dump_yaml({"/**": {"ros__parameters": ros}}))
     missing = [
         p.argv[0]
         for p in plan(args, shared, params_path, log_dir, result)

@@ -35,6 +35,7 @@ import importlib
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
@@ -51,13 +52,50 @@ from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rclpy.utilities import remove_ros_args
 
 from swarm_eval.bag import BagError, BagWriter, qos_dict
-from swarm_robot import topics
+from swarm_eval.config import output_dir
+from swarm_robot import ros_params, topics
+from swarm_robot.schema import ConfigError, Limit, Relation, Schema
 
 DEFAULT_TOPICS = ["/clock", topics.GROUND_TRUTH, topics.FAILURES, topics.DISCONNECTION]
 QUEUE_DEPTH = 1000
 """Messages the middleware keeps per topic while the recorder is busy."""
 DISCOVERY_PERIOD = 1.0  # s, between graph checks once the requested topics are recorded
 PENDING_PERIOD = 0.1  # s, between graph checks while a requested topic is still missing
+
+
+@dataclass(frozen=True)
+class RecorderOptions:
+    """The recorder's parameters; see OPTIONS."""
+
+    bag: str = ""
+    topics: list[str] = field(default_factory=lambda: list(DEFAULT_TOPICS))
+    all_topics: bool = False
+    flush_period: float = 1.0
+
+    def __post_init__(self) -> None:
+        OPTIONS.validate(self)
+
+
+def _writable_bag(o: RecorderOptions) -> str | None:
+    if not o.bag:
+        return "a directory for the bag (-p bag:=DIR or --bag DIR)"
+    try:
+        output_dir("bag", o.bag)
+    except ConfigError as error:
+        return f"a directory that can be written ({error.problem})"
+    return None
+
+
+OPTIONS = Schema(
+    RecorderOptions,
+    {
+        "bag": Limit("bag directory (rosbag2, MCAP storage)"),
+        "topics": Limit("topics to record"),
+        "all_topics": Limit("record every visible topic"),
+        "flush_period": Limit("a chunk is finished at least this often", "s", low=0, open_low=True),
+    },
+    (Relation("bag", _writable_bag),),
+)
 
 
 def message_class(type_name: str) -> type:
@@ -83,15 +121,13 @@ class RecorderNode(Node):
 
     def __init__(self, bag: str = "", all_topics: bool = False) -> None:
         super().__init__("recorder")
-        path = self.declare_parameter("bag", bag).value
-        self.wanted = set(self.declare_parameter("topics", DEFAULT_TOPICS).value)
-        self.all_topics = bool(self.declare_parameter("all_topics", all_topics).value)
-        flush_period = float(self.declare_parameter("flush_period", 1.0).value)
-        if not path:
-            raise BagError("no bag directory: pass -p bag:=DIR or --bag DIR")
-        if flush_period <= 0:
-            raise BagError("flush_period: must be > 0 (s)")
-        self.bag = BagWriter(path)
+        values = ros_params.declare(self, OPTIONS, {"bag": bag, "all_topics": all_topics})
+        o = RecorderOptions(**values)
+        self.wanted, self.all_topics, flush_period = set(o.topics), o.all_topics, o.flush_period
+        try:
+            self.bag = BagWriter(o.bag)
+        except (BagError, OSError) as error:
+            raise ConfigError("bag", str(error)) from error
         self.skipped: set[str] = set()
         self.last_discovery = -DISCOVERY_PERIOD
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # whatever use_sim_time says
@@ -163,12 +199,8 @@ def parse_arguments(argv: list[str]) -> argparse.Namespace:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv if argv is None else argv
     args = parse_arguments(argv)
-    rclpy.init(args=argv)
-    try:
-        node = RecorderNode(args.bag, args.all_topics)
-    except (BagError, OSError) as error:
-        print(f"recorder: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = ros_params.start_node("recorder", argv, lambda: RecorderNode(args.bag, args.all_topics))
+    if node is None:
         return 2
     executor = SingleThreadedExecutor()
     executor.add_node(node)

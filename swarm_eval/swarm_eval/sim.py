@@ -1,35 +1,68 @@
-"""`swarm-sim`: run trials headless and print one JSON object per trial."""
+"""`swarm-sim`: run trials headless and print one JSON object per trial.
+
+Progress (trial, simulated time, live robots) goes to stderr every 10 s of wall time; Ctrl-C
+stops after the trials already printed (exit code 130).
+"""
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
+import time
 from dataclasses import asdict
 
-from swarm_eval.config import add_trial_arguments, load_trial, trial_overrides
+from swarm_eval.config import ArgumentParser, add_trial_arguments, load_trial, trial_overrides
 from swarm_eval.engine import Trial
-from swarm_world.scenario import ConfigError
+from swarm_robot.schema import INT64, ConfigError
+
+PROGRESS_PERIOD = 10.0  # s of wall time between progress lines
 
 
-def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="swarm-sim", description=__doc__)
+def parser() -> ArgumentParser:
+    ap = ArgumentParser(prog="swarm-sim", description=__doc__)
     ap.add_argument("--config", help="trial YAML (Scenario keys, optional controller: mapping)")
     add_trial_arguments(ap)
     ap.add_argument("--trials", type=int, default=1, help="run seeds seed .. seed + trials - 1")
     return ap
 
 
+class Progress:
+    """on_tick hook: a line on stderr every PROGRESS_PERIOD s."""
+
+    def __init__(self, trial: int, trials: int) -> None:
+        self.label = f"trial {trial + 1}/{trials}"
+        self.next = time.monotonic() + PROGRESS_PERIOD
+
+    def __call__(self, trial: Trial) -> None:
+        if time.monotonic() < self.next:
+            return
+        self.next += PROGRESS_PERIOD
+        print(
+            f"swarm-sim: {self.label}, t = {trial.world.time:.1f} of "
+            f"{trial.scenario.max_time:g} s sim, {len(trial.world.ids)} robots alive",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
+        if args.trials < 1:
+            raise ConfigError("--trials", f"{args.trials} not allowed; must be an integer >= 1")
         scenario, params = load_trial(args.config, **trial_overrides(args))
+        if scenario.seed + args.trials - 1 > INT64[1]:
+            raise ConfigError("--trials", f"seed + trials - 1 must be <= {INT64[1]}")
     except ConfigError as error:
         print(f"swarm-sim: {error}", file=sys.stderr)
         return 2
-    for k in range(args.trials):
-        trial = Trial(scenario.replace(seed=scenario.seed + k), params)
-        print(json.dumps(asdict(trial.run())), flush=True)
+    try:
+        for k in range(args.trials):
+            trial = Trial(scenario.replace(seed=scenario.seed + k), params)
+            print(json.dumps(asdict(trial.run(on_tick=Progress(k, args.trials)))), flush=True)
+    except KeyboardInterrupt:
+        print(f"swarm-sim: interrupted in trial {k + 1} of {args.trials}", file=sys.stderr)
+        return 130
     return 0
 
 

@@ -33,7 +33,7 @@ from multiprocessing.synchronize import Event as ProcessEvent
 from pathlib import Path
 from typing import Any, TextIO, get_type_hints
 
-from swarm_eval.config import load_trial
+from swarm_eval.config import ArgumentParser, load_trial, output_file
 from swarm_eval.engine import Trial, TrialResult
 from swarm_robot.params import ControllerParams
 from swarm_world.scenario import ConfigError, Scenario
@@ -353,7 +353,7 @@ def positive_int(text: str) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="swarm-sweep",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -497,7 +497,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         jobs = plan(args)
-        previous = prepare_output(args.out)
+        previous = prepare_output(output_file("--out", args.out))
     except (ConfigError, ValueError) as error:
         print(f"swarm-sweep: {error}", file=sys.stderr)
         return 2

@@ -6,15 +6,14 @@ authors' simulator (see the package README for the few places where we differ on
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
 import numpy as np
 
+from swarm_robot.schema import ConfigError, Limit, Relation, Schema
+
 STRATEGIES = ("base", "leader", "all")
-
-
-class ParameterError(ValueError):
-    """A controller parameter is unknown or out of range."""
+"""The strategies (controller presets); the one list every entry point offers."""
 
 
 @dataclass(frozen=True)
@@ -101,54 +100,15 @@ class ControllerParams:
     warmup_ticks: int = 100
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value, kind = getattr(self, f.name), type(f.default)
-            if kind is float and isinstance(value, int) and not isinstance(value, bool):
-                object.__setattr__(self, f.name, float(value))
-            elif not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
-                raise ParameterError(f"{f.name} must be a {kind.__name__}, got {value!r}")
-        positive = (
-            "radio_range",
-            "robot_radius",
-            "max_speed",
-            "flock_eps",
-            "flock_a",
-            "flock_b",
-            "flock_distance",
-            "flock_unit",
-            "pursuit_hops",
-            "density_target",
-            "tick_rate",
-        )
-        for name in positive:
-            if not getattr(self, name) > 0:
-                raise ParameterError(f"{name} must be > 0, got {getattr(self, name)!r}")
-        for name in (
-            "inertia",
-            "angle_smoothing",
-            "direction_merge",
-            "help_decay",
-            "thickness_ema",
-            "flock_h",
-        ):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ParameterError(f"{name} must be in [0, 1], got {getattr(self, name)!r}")
-        if not 0 <= self.command_smoothing < 1:
-            raise ParameterError(
-                f"command_smoothing must be in [0, 1), got {self.command_smoothing!r}"
-            )
-        if self.flock_a > self.flock_b:
-            raise ParameterError("flock_a must be <= flock_b")
-        if self.flock_distance >= self.radio_range:
-            raise ParameterError("flock_distance must be < radio_range")
+        SCHEMA.validate(self)
 
     @classmethod
     def preset(cls, strategy: str, **overrides: object) -> ControllerParams:
         """The paper's strategies: base = flocking + boundary + tension; leader = base +
         leader forces; all = leader + thickness contraction + density."""
         if strategy not in STRATEGIES:
-            raise ParameterError(
-                f"strategy must be one of {', '.join(STRATEGIES)}; got {strategy!r}"
+            raise ConfigError(
+                "strategy", f"{strategy!r} not allowed; must be one of {', '.join(STRATEGIES)}"
             )
         stages = {
             "base": (False, False, False),
@@ -159,11 +119,58 @@ class ControllerParams:
         return base.replace(**overrides)
 
     def replace(self, **overrides: object) -> ControllerParams:
-        known = {f.name for f in fields(self)}
-        unknown = sorted(set(overrides) - known)
-        if unknown:
-            raise ParameterError(
-                f"unknown controller parameter(s) {', '.join(unknown)}; "
-                f"known: {', '.join(sorted(known))}"
-            )
-        return replace(self, **overrides)
+        """Copy with some keys changed (unknown keys refused), validated."""
+        return SCHEMA.build(overrides, base=self)
+
+
+def _share(unit: str = "") -> Limit:
+    return Limit(unit=unit, low=0, high=1)
+
+
+def _positive(unit: str = "") -> Limit:
+    return Limit(unit=unit, low=0, open_low=True)
+
+
+def _a_below_b(p: ControllerParams) -> str | None:
+    return None if p.flock_a <= p.flock_b else f"<= flock_b ({p.flock_b})"
+
+
+def _lattice_in_range(p: ControllerParams) -> str | None:
+    return None if p.flock_distance < p.radio_range else f"< radio_range ({p.radio_range})"
+
+
+LIMITS = {
+    "radio_range": _positive("m"),
+    "robot_radius": _positive("m"),
+    "max_speed": _positive("m/s"),
+    "tick_rate": Limit(unit="Hz", low=1),
+    "inertia": _share(),
+    "command_smoothing": Limit(low=0, high=1, open_high=True),
+    "flock_eps": _positive(),
+    "flock_a": _positive(),
+    "flock_b": _positive(),
+    "flock_h": _share(),
+    "flock_distance": _positive("m"),
+    "flock_unit": _positive("m"),
+    "open_angle": Limit(unit="rad", low=0),
+    "angle_smoothing": _share(),
+    "small_hole_tolerance": Limit(unit="rad", low=0),
+    "pursuit_hops": _positive("hops"),
+    "direction_merge": _share(),
+    "help_neighbours": Limit(low=0),
+    "help_decay": _share(),
+    "max_hops": Limit(unit="hops", low=1),
+    "thickness_lambda": Limit(unit="hops", low=0),
+    "thickness_ema": _share(),
+    "weight_thickness": Limit(unit="m/s per hop"),
+    "density_target": _positive("robots/m^2"),
+    "close_range": Limit(unit="m", low=0),
+    "warmup_ticks": Limit(unit="ticks", low=0),
+}
+"""Units and ranges; a field not listed takes any finite number (or integer, or bool)."""
+
+SCHEMA = Schema(
+    ControllerParams,
+    LIMITS,
+    (Relation("flock_a", _a_below_b), Relation("flock_distance", _lattice_in_range)),
+)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import sys
 import time
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import rclpy
@@ -20,12 +21,55 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch, RobotCommand
-from swarm_robot import controller, topics, wire
+from swarm_robot import controller, ros_params, topics, wire
 from swarm_robot.local_view import Broadcast, LocalView
-from swarm_robot.params import STRATEGIES, ControllerParams, ParameterError
-from swarm_robot.ros_params import declare_dataclass
+from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
+from swarm_robot.params import STRATEGIES, ControllerParams
+from swarm_robot.schema import Limit, Relation, Schema
 
 MODES = ("batch", "per_robot")
+
+
+@dataclass(frozen=True)
+class RobotsOptions:
+    """A robot process's own parameters (besides the controller keys); see OPTIONS."""
+
+    strategy: str = "all"
+    leaders: int = 5
+    mode: str = "batch"
+    first_id: int = 0
+    count: int = 1
+    process_name: str = ""
+    silence_timeout: float = 10.0
+
+    def __post_init__(self) -> None:
+        OPTIONS.validate(self)
+
+
+def _valid_process_name(o: RobotsOptions) -> str | None:
+    name = o.process_name
+    if not name or (name[0].isalpha() and all(c.isalnum() or c == "_" for c in name)):
+        return None
+    return "letters, digits and _, starting with a letter (a topic name part)"
+
+
+OPTIONS = Schema(
+    RobotsOptions,
+    {
+        "strategy": Limit("controller preset", choices=STRATEGIES),
+        "leaders": Limit("robots 0..leaders-1 are the leaders", low=1),
+        "mode": Limit("batch: one node for all robots; per_robot: a node per robot", choices=MODES),
+        "first_id": Limit("id of the first robot of this process", low=0),
+        "count": Limit("robots in this process", low=1),
+        "process_name": Limit(
+            "name on /swarm/join and /swarm/<name>/views (empty: robots_<first_id>)"
+        ),
+        "silence_timeout": Limit(
+            "exit once the world has been silent this long", "s", low=0, open_low=True, runtime=True
+        ),
+    },
+    (Relation("process_name", _valid_process_name),),
+)
 
 
 class Robots:
@@ -54,27 +98,14 @@ class RobotsNode(Node):
 
     def __init__(self) -> None:
         super().__init__("robots")
-        strategy = self.declare_parameter("strategy", "all").value
-        if strategy not in STRATEGIES:
-            raise ParameterError(
-                f"strategy: {strategy!r} not allowed; must be one of {', '.join(STRATEGIES)}"
-            )
-        values = declare_dataclass(self, ControllerParams.preset(strategy))
-        self.params = ControllerParams.preset(strategy, **values)
-        self.mode = self.declare_parameter("mode", "batch").value
-        first = int(self.declare_parameter("first_id", 0).value)
-        count = int(self.declare_parameter("count", 1).value)
-        self.leaders = int(self.declare_parameter("leaders", 5).value)
-        self.process = self.declare_parameter("process_name", f"robots_{first}").value
-        self.silence_timeout = float(self.declare_parameter("silence_timeout", 10.0).value)
-        if self.mode not in MODES:
-            raise ParameterError(
-                f"mode: {self.mode!r} not allowed; must be one of {', '.join(MODES)}"
-            )
-        if first < 0 or count < 1 or self.leaders < 1:
-            raise ParameterError("first_id must be >= 0, count >= 1, leaders >= 1")
-        if not self.silence_timeout > 0:
-            raise ParameterError("silence_timeout must be > 0 (s)")
+        self.options = RobotsOptions(**ros_params.declare(self, OPTIONS))
+        ros_params.watch(self, OPTIONS, lambda: self.options, self.set_options)
+        o = self.options
+        preset = asdict(ControllerParams.preset(o.strategy))
+        self.params = ControllerParams(**ros_params.declare(self, CONTROLLER_SCHEMA, preset))
+        self.mode, self.leaders = o.mode, o.leaders
+        self.process = o.process_name or f"robots_{o.first_id}"
+        first, count = o.first_id, o.count
         self.robots = Robots(np.arange(first, first + count), self.leaders, self.params)
         self.last_heard: float | None = None
         self.commands = self.create_publisher(CommandBatch, topics.COMMANDS, topics.STREAM)
@@ -85,9 +116,13 @@ class RobotsNode(Node):
             )
         self.announce()
         self.get_logger().info(
-            f"{self.process}: robots {first}..{first + count - 1}, strategy {strategy}, "
+            f"{self.process}: robots {first}..{first + count - 1}, strategy {o.strategy}, "
             f"mode {self.mode}"
         )
+
+    def set_options(self, options: RobotsOptions) -> None:
+        self.options = options
+        self.get_logger().info(f"options now {options}")
 
     def announce(self) -> None:
         msg = Join(name=self.process, per_robot=self.mode == "per_robot")
@@ -101,7 +136,7 @@ class RobotsNode(Node):
     def world_silent(self) -> bool:
         return (
             self.last_heard is not None
-            and time.monotonic() - self.last_heard > self.silence_timeout
+            and time.monotonic() - self.last_heard > self.options.silence_timeout
         )
 
     def on_views(self, msg: LocalViewBatch) -> None:
@@ -157,14 +192,10 @@ class RobotNode(Node):
 
 
 def main(argv: list[str] | None = None) -> int:
-    rclpy.init(args=argv)
-    executor = SingleThreadedExecutor()
-    try:
-        host = RobotsNode()
-    except (ParameterError, TypeError) as error:
-        print(f"robots: bad parameter: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
+    host = ros_params.start_node("robots", argv, RobotsNode)
+    if host is None:
         return 2
+    executor = SingleThreadedExecutor()
     nodes: list[Node] = [host]
     if host.mode == "per_robot":
         nodes += [RobotNode(int(robot), host.robots, host) for robot in host.robots.ids.tolist()]
@@ -176,7 +207,7 @@ def main(argv: list[str] | None = None) -> int:
             executor.spin_once(timeout_sec=0.5)
             if host.world_silent():
                 host.get_logger().info(
-                    f"{host.process}: world silent for {host.silence_timeout} s; exiting"
+                    f"{host.process}: world silent for {host.options.silence_timeout} s; exiting"
                 )
                 break
     except (KeyboardInterrupt, ExternalShutdownException):

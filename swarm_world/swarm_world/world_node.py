@@ -34,16 +34,63 @@ from swarm_msgs.msg import (
     Join,
     RobotCommand,
 )
-from swarm_robot import topics, wire
+from swarm_robot import ros_params, topics, wire
 from swarm_robot.local_view import Broadcast, LocalView
-from swarm_robot.ros_params import declare_dataclass
+from swarm_robot.schema import Limit, Schema
 from swarm_world.markers import swarm_markers
 from swarm_world.medium import Medium, distinct_heard, select
 from swarm_world.physics import DiscPhysics
-from swarm_world.scenario import ConfigError, Scenario
+from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
+from swarm_world.scenario import Scenario
 from swarm_world.world import World
 
 MODES = ("lockstep", "realtime")
+
+
+@dataclass(frozen=True)
+class WorldOptions:
+    """The world node's own parameters (besides the Scenario keys); see OPTIONS."""
+
+    mode: str = "lockstep"
+    step_timeout: float = 2.0
+    robot_timeout: float = 5.0
+    start_timeout: float = 120.0
+    truth_every: int = 1
+    markers_every: int = 30
+
+    def __post_init__(self) -> None:
+        OPTIONS.validate(self)
+
+
+OPTIONS = Schema(
+    WorldOptions,
+    {
+        "mode": Limit(
+            "lockstep: wait for every answer; realtime: tick on the wall clock", choices=MODES
+        ),
+        "step_timeout": Limit(
+            "lockstep: a tick waits at most this long for answers",
+            "s",
+            low=0,
+            open_low=True,
+            runtime=True,
+        ),
+        "robot_timeout": Limit(
+            "a robot process silent this long loses its robots",
+            "s",
+            low=0,
+            open_low=True,
+            runtime=True,
+        ),
+        "start_timeout": Limit("robot processes must join within this", "s", low=0, open_low=True),
+        "truth_every": Limit(
+            "ground truth every this many ticks (0: never)", "ticks", low=0, runtime=True
+        ),
+        "markers_every": Limit(
+            "markers every this many ticks (0: never)", "ticks", low=0, runtime=True
+        ),
+    },
+)
 
 
 @dataclass
@@ -68,15 +115,9 @@ class WorldNode(Node):
 
     def __init__(self, physics: type = DiscPhysics) -> None:
         super().__init__("world")
-        values = declare_dataclass(self, Scenario(), skip=("leader_params",))
-        self.scenario = Scenario.from_dict(values)
-        self.mode = self.declare_parameter("mode", "lockstep").value
-        self.step_timeout = float(self.declare_parameter("step_timeout", 2.0).value)
-        self.robot_timeout = float(self.declare_parameter("robot_timeout", 5.0).value)
-        self.start_timeout = float(self.declare_parameter("start_timeout", 120.0).value)
-        self.truth_every = int(self.declare_parameter("truth_every", 1).value)
-        self.markers_every = int(self.declare_parameter("markers_every", 30).value)
-        self.validate()
+        self.scenario = Scenario.from_dict(ros_params.declare(self, SCENARIO_SCHEMA))
+        self.options = WorldOptions(**ros_params.declare(self, OPTIONS))
+        ros_params.watch(self, OPTIONS, lambda: self.options, self.set_options)
 
         s = self.scenario
         self.world = World(s, physics)
@@ -105,15 +146,13 @@ class WorldNode(Node):
             f"seed {s.seed}, {self.mode}; waiting for robot processes on {topics.JOIN}"
         )
 
-    def validate(self) -> None:
-        if self.mode not in MODES:
-            raise ConfigError(f"mode: {self.mode!r} not allowed; must be one of {', '.join(MODES)}")
-        for name in ("step_timeout", "robot_timeout", "start_timeout"):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"{name}: must be > 0 (s)")
-        for name in ("truth_every", "markers_every"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"{name}: must be >= 0 (ticks; 0 = never)")
+    def set_options(self, options: WorldOptions) -> None:
+        self.options = options
+        self.get_logger().info(f"options now {options}")
+
+    @property
+    def mode(self) -> str:
+        return self.options.mode
 
     # --- robot processes -------------------------------------------------------------
 
@@ -219,7 +258,7 @@ class WorldNode(Node):
         w = self.world
         truth = w.ground_truth()
         self.clock.publish(Clock(clock=when))
-        if self.truth_every and truth.tick % self.truth_every == 0:
+        if self.options.truth_every and truth.tick % self.options.truth_every == 0:
             msg = GroundTruth()
             msg.header.stamp = when
             msg.tick, msg.time, msg.robots = truth.tick, truth.time, self.scenario.robots
@@ -236,7 +275,7 @@ class WorldNode(Node):
                 self.scenario.robot_radius,
             )
             self.truth.publish(msg)
-        if self.markers_every and truth.tick % self.markers_every == 0:
+        if self.options.markers_every and truth.tick % self.options.markers_every == 0:
             boundary = self.broadcasts.large_boundary[truth.ids]
             self.markers.publish(
                 swarm_markers(truth, w.true_links, boundary, when, self.scenario.robot_radius)
@@ -261,7 +300,7 @@ class WorldNode(Node):
         """Robots of a process silent for robot_timeout fail (leaders keep being dragged)."""
         now = time.monotonic()
         for host in self.hosts.values():
-            if host.lost or now - host.last_heard < self.robot_timeout:
+            if host.lost or now - host.last_heard < self.options.robot_timeout:
                 continue
             host.lost = True
             self.silent[host.ids] = True
@@ -292,17 +331,19 @@ class WorldNode(Node):
 
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Wait for every robot to be hosted, then tick until the run ends."""
-        deadline = time.monotonic() + self.start_timeout
+        deadline = time.monotonic() + self.options.start_timeout
         while len(self.owner) < self.scenario.robots and rclpy.ok():
             if time.monotonic() > deadline:
                 raise TimeoutError(
                     f"only {len(self.owner)} of {self.scenario.robots} robots "
-                    f"joined within {self.start_timeout} s"
+                    f"joined within {self.options.start_timeout} s"
                 )
             executor.spin_once(timeout_sec=0.1)
         while not self.connected() and rclpy.ok():
             if time.monotonic() > deadline:
-                raise TimeoutError(f"robot topics not matched within {self.start_timeout} s")
+                raise TimeoutError(
+                    f"robot topics not matched within {self.options.start_timeout} s"
+                )
             executor.spin_once(timeout_sec=0.1)
         for host in self.hosts.values():
             host.last_heard = time.monotonic()
@@ -332,7 +373,9 @@ class WorldNode(Node):
         self.answered[:] = False
         self.publish_views(view, sensing.ids, when)
         deadline = (
-            time.monotonic() + self.step_timeout if self.mode == "lockstep" else next_tick + period
+            time.monotonic() + self.options.step_timeout
+            if self.mode == "lockstep"
+            else next_tick + period
         )
         live = sensing.ids[~self.silent[sensing.ids]]
         self.wait_for_answers(executor, live, deadline)
@@ -348,15 +391,11 @@ class WorldNode(Node):
 
 
 def main(argv: list[str] | None = None, physics: type = DiscPhysics) -> int:
-    rclpy.init(args=argv)
+    node = ros_params.start_node("world", argv, lambda: WorldNode(physics))
+    if node is None:
+        return 2
     executor = SingleThreadedExecutor()
     code = 0
-    try:
-        node = WorldNode(physics)
-    except ConfigError as error:
-        print(f"world: bad parameter: {error}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
     executor.add_node(node)
     try:
         node.run(executor)
