@@ -349,3 +349,18 @@ def test_launch_writes_typed_params(tmp_path):
     assert shared["step_timeout"] == 5.0 and isinstance(shared["step_timeout"], float)
     assert shared["failure_rate"] == 0.005
     assert shared["leader_params"] == {"angles": [0, 1, 2, 3, 4]}
+
+
+def test_readme_trial_yaml_is_a_valid_trial(repo_root, tmp_path):
+    """The README's configuration example, exponent floats and all, reads as documented."""
+    text = (repo_root / "README.md").read_text()
+    block = text.split("## Configuration", 1)[1].split("```yaml\n", 1)[1].split("```", 1)[0]
+    path = tmp_path / "trial.yaml"
+    path.write_text(block)
+    scenario, params = load_trial(path)
+    assert (scenario.failure_rate, scenario.bearing_noise, scenario.message_loss) == (
+        0.005,
+        0.05,
+        0.1,
+    )
+    assert scenario.leader_trajectory == "fixed_directions" and params.weight_help == 0.3

@@ -279,7 +279,7 @@ def test_bad_commands_are_clamped_and_logged_once_per_robot(caplog):
         ("colour: blue\n", "colour"),
         ("controller:\n  weight_tension: fast\n", "controller"),
         ("controller:\n  colour: 1.0\n", "colour"),
-        ("robots: [unclosed\n", "cannot read"),
+        ("robots: [unclosed\n", "not valid YAML"),
     ],
 )
 def test_bad_configuration_exits_2_naming_the_key(tmp_path, config, needle):

@@ -93,6 +93,26 @@ def test_noisy_lossy_run_reproduces_the_headless_run(tmp_path, ros_domain_id):
     assert_same_run(distributed, reference, positions)
 
 
+def test_leader_params_and_typed_sets_reach_the_nodes(tmp_path, ros_domain_id):
+    """leader_params (YAML text on the ROS side), an integer for a float key and exponent
+    floats go through swarm-launch --set to the nodes and give the headless run."""
+    trial = dict(
+        strategy="leader",
+        robots=12,
+        leaders=2,
+        max_time=8.0,
+        seed=1,
+        leader_trajectory="fixed_directions",
+        leader_params={"angles": [0, 3.14]},
+        bearing_noise=5e-2,
+    )
+    distributed = launch_trial(tmp_path, ros_domain_id, trial, "--set", "step_timeout=5")
+    reference, positions = headless(**trial)
+    assert_same_run(distributed, reference, positions)
+    reference_radial, _ = headless(**{**trial, "leader_trajectory": "radial", "leader_params": {}})
+    assert reference_radial["steiner_length"] != pytest.approx(reference["steiner_length"])
+
+
 def test_per_robot_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
     trial = dict(strategy="all", robots=8, leaders=2, max_time=20.0, seed=0, failure_rate=0.05)
     distributed = launch_trial(

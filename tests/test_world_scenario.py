@@ -4,10 +4,15 @@ import math
 
 import pytest
 
-from swarm_world.scenario import STRATEGIES, ConfigError, Scenario
+from swarm_world.scenario import MAX_ROBOTS, STRATEGIES, ConfigError, Scenario
 
 BAD_VALUES = [
     ("robots", 0),
+    ("robots", MAX_ROBOTS + 1),
+    ("seed", 2**63),
+    ("max_time", math.nan),
+    ("leader_speed", math.inf),
+    ("leader_params", {1: 2}),
     ("robots", 4.5),
     ("robots", "400"),
     ("robots", True),
@@ -81,8 +86,12 @@ def test_message_lists_allowed_values():
     with pytest.raises(ConfigError) as err:
         Scenario.from_dict({"strategy": "fancy"})
     assert all(name in str(err.value) for name in STRATEGIES)
-    with pytest.raises(ConfigError, match=r"\[0, 1\]"):
+    with pytest.raises(ConfigError, match=r"\[0, 1\] \(1/s\)"):
         Scenario.from_dict({"failure_rate": 2.0})
+    with pytest.raises(
+        ConfigError, match=r"^seed: \d+ not allowed; must be an integer >= 0 and < 2\^63$"
+    ):
+        Scenario.from_dict({"seed": 2**70})
 
 
 def test_unknown_key_is_rejected():
