@@ -329,25 +329,22 @@ def test_int_for_float_and_leader_params_reach_the_world(tmp_path, ros_domain_id
     assert "Traceback" not in log.read_text()
 
 
-def test_launch_writes_typed_params(tmp_path):
-    """--set step_timeout=5 becomes 5.0 in the params file every node reads."""
+def test_launch_types_params_file_and_set_values(tmp_path):
+    """A params file's 5e-3 and --set step_timeout=5 reach every node as floats."""
     from swarm_eval import launch
 
-    args = launch.parser().parse_args(
-        [
-            "--set",
-            "step_timeout=5",
-            "--set",
-            "failure_rate=5e-3",
-            "--set",
-            "leader_trajectory=fixed_directions",
-            "--set",
-            "leader_params={angles: [0, 1, 2, 3, 4]}",
-        ]
-    )
-    shared = launch.shared_parameters(args)
+    params = tmp_path / "params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    failure_rate: 5e-3\n    max_time: 30\n")
+    argv = ["--params-file", str(params), "--set", "step_timeout=5", "--set", "bearing_noise=5e-2"]
+    argv += ["--set", "leader_trajectory=fixed_directions"]
+    argv += ["--set", "leader_params={angles: [0, 1, 2, 3, 4]}"]
+    shared = launch.shared_parameters(launch.parser().parse_args(argv))
     assert shared["step_timeout"] == 5.0 and isinstance(shared["step_timeout"], float)
-    assert shared["failure_rate"] == 0.005
+    assert (shared["failure_rate"], shared["max_time"], shared["bearing_noise"]) == (
+        0.005,
+        30.0,
+        0.05,
+    )
     assert shared["leader_params"] == {"angles": [0, 1, 2, 3, 4]}
 
 

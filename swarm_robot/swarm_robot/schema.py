@@ -248,12 +248,13 @@ def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
 _Yaml12Loader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
-def load_yaml_text(text: str, what: str) -> Any:
-    """The value of YAML `text`; ConfigError naming `what` if it is not valid YAML."""
+def load_yaml_text(text: str, what: str, source: str = "") -> Any:
+    """The value of YAML `text` (from `source`, for the message); ConfigError naming `what`
+    if it is not valid YAML."""
     try:
         return yaml.load(text, Loader=_Yaml12Loader)
     except yaml.YAMLError as error:
-        raise ConfigError(what, f"not valid YAML ({_one_line(error)})") from error
+        raise ConfigError(what, f"{source}not valid YAML ({_one_line(error)})") from error
 
 
 def load_yaml(path: str | Path, what: str) -> Any:
@@ -265,10 +266,7 @@ def load_yaml(path: str | Path, what: str) -> Any:
         raise ConfigError(what, f"{path} is not UTF-8 text ({error.reason})") from error
     except OSError as error:
         raise ConfigError(what, f"cannot read {path} ({error.strerror or error})") from error
-    try:
-        return yaml.load(text, Loader=_Yaml12Loader)
-    except yaml.YAMLError as error:
-        raise ConfigError(what, f"{path} is not valid YAML ({_one_line(error)})") from error
+    return load_yaml_text(text, what, source=f"{path} is ")
 
 
 class _QuotingDumper(yaml.SafeDumper):
