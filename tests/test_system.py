@@ -100,7 +100,7 @@ def test_leader_params_and_typed_sets_reach_the_nodes(tmp_path, ros_domain_id):
         strategy="leader",
         robots=12,
         leaders=2,
-        max_time=8.0,
+        max_time=20.0,
         seed=1,
         leader_trajectory="fixed_directions",
         leader_params={"angles": [0, 3.14]},

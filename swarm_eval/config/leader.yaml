@@ -2,7 +2,9 @@
 # (world, robot processes, evaluator, recorder). Pass it with
 #   swarm-launch --params-file FILE   or   ros2 run <pkg> <exe> --ros-args --params-file FILE
 # World keys: swarm_world.scenario.Scenario; controller keys (weights, thresholds):
-# swarm_robot.params.ControllerParams; see the package READMEs.
+# swarm_robot.params.ControllerParams; see the package READMEs. swarm-launch reads only the
+# /** section; numbers follow YAML 1.2 (5e-3 is a float). A trial YAML (keys at the top
+# level) is for swarm-sim / swarm-sweep --config instead.
 /**:
   ros__parameters:
     strategy: leader

@@ -7,6 +7,7 @@ stops after the trials already printed (exit code 130).
 from __future__ import annotations
 
 import json
+import signal
 import sys
 import time
 from dataclasses import asdict
@@ -56,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as error:
         print(f"swarm-sim: {error}", file=sys.stderr)
         return 2
+    # Ctrl-C even when started with SIGINT ignored (e.g. in the background of a script).
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         for k in range(args.trials):
             trial = Trial(scenario.replace(seed=scenario.seed + k), params)
