@@ -117,6 +117,7 @@ ROSDISTRO_KEYS = {
     "matplotlib": "python3-matplotlib",
     "PIL": "python3-pil",
     "numba": "python3-numba",
+    "llvmlite": "python3-numba",  # numba's compiler back end, installed with it
     "rosbags": "python3-rosbags-pip",
     "mcap_ros2": "mcap-ros2-support",
     "pytest": "python3-pytest",
@@ -195,8 +196,10 @@ def test_package_xml_declares_every_import(pkg_dir):
 @pytest.mark.parametrize("pkg_dir", PYTHON_PACKAGES, ids=lambda d: d.name)
 def test_package_xml_declares_no_unused_python_package(pkg_dir):
     imports = imported_names(package_modules(pkg_dir))
-    keys = {key: name for name, key in ROSDEP_KEYS.items()}
-    unused = [k for k in run_dependencies(pkg_dir) if k in keys and keys[k] not in imports]
+    names: dict[str, set[str]] = {}
+    for name, key in ROSDEP_KEYS.items():
+        names.setdefault(key, set()).add(name)
+    unused = [k for k in run_dependencies(pkg_dir) if k in names and not names[k] & set(imports)]
     assert not unused, f"{pkg_dir.name} declares but does not import: {unused}"
 
 

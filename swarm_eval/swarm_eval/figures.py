@@ -24,7 +24,6 @@ from typing import Any
 
 import matplotlib
 import numpy as np
-import yaml
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.ticker import FormatStrFormatter
@@ -33,6 +32,7 @@ from swarm_eval.comparison import comparison_table
 from swarm_eval.evaluation import APPROXIMATION_RATIO
 from swarm_eval.results import Results, Row, differing_keys, group, load
 from swarm_robot.params import STRATEGIES
+from swarm_robot.schema import ConfigError, load_yaml_text
 
 OKABE_ITO = ("#D55E00", "#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000")
 """Colour-blind safe colours, one per strategy in STRATEGIES order."""
@@ -270,7 +270,10 @@ def compare_argument(text: str) -> tuple[str, Any, Any]:
         raise argparse.ArgumentTypeError(f"expected A,B or KEY=A,B, got {text!r}")
     if not sep:
         return "strategy", items[0].strip(), items[1].strip()
-    a, b = (yaml.safe_load(item) for item in items)
+    try:
+        a, b = (load_yaml_text(item, key) for item in items)
+    except ConfigError as error:
+        raise argparse.ArgumentTypeError(str(error)) from error
     return key.strip(), a, b
 
 
