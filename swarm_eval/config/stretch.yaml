@@ -1,8 +1,11 @@
-# One trial of the paper's experiment with strategy "stretch" (ours: All plus critical-link tension and demand flow): parameters for every node
-# (world, robot processes, evaluator, recorder). Pass it with
+# One trial with strategy "stretch" (ours, beyond the paper: All plus critical-link tension
+# and demand flow): parameters for every node (world, robot processes, evaluator, recorder).
+# Pass it with
 #   swarm-launch --params-file FILE   or   ros2 run <pkg> <exe> --ros-args --params-file FILE
 # World keys: swarm_world.scenario.Scenario; controller keys (weights, thresholds):
-# swarm_robot.params.ControllerParams; see the package READMEs.
+# swarm_robot.params.ControllerParams; see the package READMEs. swarm-launch reads only the
+# /** section; numbers follow YAML 1.2 (5e-3 is a float). A trial YAML (keys at the top
+# level) is for swarm-sim / swarm-sweep --config instead.
 /**:
   ros__parameters:
     strategy: stretch

@@ -40,9 +40,7 @@ from multiprocessing.synchronize import Event as ProcessEvent
 from pathlib import Path
 from typing import TextIO
 
-import yaml
-
-from swarm_eval.config import load_trial, split_settings
+from swarm_eval.config import ArgumentParser, load_trial, output_file, split_settings
 from swarm_eval.engine import Trial, TrialResult
 from swarm_eval.results import (
     Key,
@@ -56,6 +54,7 @@ from swarm_eval.results import (
     write_configs,
 )
 from swarm_robot.params import STRATEGIES, ControllerParams
+from swarm_robot.schema import load_yaml_text
 from swarm_world.scenario import ConfigError, Scenario
 
 EXIT_INTERRUPTED = 130
@@ -391,14 +390,14 @@ def grid_axis(text: str) -> tuple[str, list]:
     if key in OWN_OPTIONS:
         raise argparse.ArgumentTypeError(f"{key}: use {OWN_OPTIONS[key]} instead of --grid")
     try:
-        parsed = [yaml.safe_load(v) for v in values.split(",") if v.strip()]
-    except yaml.YAMLError as error:
-        raise argparse.ArgumentTypeError(f"{text!r}: {error}") from error
+        parsed = [load_yaml_text(v, key) for v in values.split(",") if v.strip()]
+    except ConfigError as error:
+        raise argparse.ArgumentTypeError(str(error)) from error
     return key, list(dict.fromkeys(parsed))
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
+    ap = ArgumentParser(
         prog="swarm-sweep",
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -467,11 +466,11 @@ def grid_points(args: argparse.Namespace) -> list[dict[str, object]]:
     keys = [key for key, _ in args.grid]
     twice = sorted({key for key in keys if keys.count(key) > 1})
     if twice:
-        raise ConfigError(f"--grid {twice[0]}: given twice")
+        raise ConfigError(f"--grid {twice[0]}", "given twice")
     given = {"robots": args.robots, "leaders": args.leaders, "max_time": args.max_time}
     both = [key for key in keys if given.get(key) is not None]
     if both:
-        raise ConfigError(f"--grid {both[0]}: also given as --{both[0].replace('_', '-')}")
+        raise ConfigError(f"--grid {both[0]}", f"also given as --{both[0].replace('_', '-')}")
     axes = itertools.product(*(values for _, values in args.grid))
     return [dict(zip(keys, values, strict=True)) for values in axes]
 
@@ -620,6 +619,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         jobs = plan(args)
+        output_file("--out", args.out)
     except ConfigError as error:
         log(str(error))
         return 2
