@@ -17,35 +17,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SKIPPED_DIRS = {".venv", "build", "install", "log", ".git"}
-NOT_YET_CONVERTED = {
-    "swarm_world/swarm_world/radio.py",
-    "swarm_world/swarm_world/medium.py",
-    "swarm_world/swarm_world/neighbours.py",
-    "swarm_world/swarm_world/world.py",
-    "swarm_world/swarm_world/physics.py",
-    "swarm_world/swarm_world/world_node.py",
-    "swarm_robot/swarm_robot/neighbourhood.py",
-    "swarm_robot/swarm_robot/flocking.py",
-    "swarm_robot/swarm_robot/boundary.py",
-    "swarm_robot/swarm_robot/tension.py",
-    "swarm_robot/swarm_robot/leader.py",
-    "swarm_robot/swarm_robot/gabriel.py",
-    "swarm_robot/swarm_robot/thickness.py",
-    "swarm_robot/swarm_robot/density.py",
-    "swarm_robot/swarm_robot/smoothing.py",
-    "swarm_robot/swarm_robot/controller.py",
-    "swarm_robot/swarm_robot/local_view.py",
-    "swarm_robot/swarm_robot/params.py",
-    "swarm_robot/swarm_robot/wire.py",
-    "swarm_eval/swarm_eval/sweep.py",
-    "swarm_eval/swarm_eval/figures.py",
-    "swarm_eval/swarm_eval/config.py",
-    "swarm_eval/swarm_eval/evaluation.py",
-    "swarm_eval/swarm_eval/engine.py",
-    "swarm_eval/swarm_eval/launch.py",
-}
-"""Files being changed on other branches while the dialect was introduced; skipped for now
-(bench/ too). Remove a file from here once its docstrings are prose."""
+
 SECTIONS = (
     "Args|Arguments|Parameters|Params|Keyword Args|Keyword Arguments|Other Parameters|"
     "Returns|Return|Yields|Yield|Raises|Warns|Attributes|Examples?|Notes?|Todo|See Also"
@@ -59,9 +31,7 @@ def python_files() -> list[Path]:
     files = []
     for path in sorted(ROOT.rglob("*.py")):
         relative = path.relative_to(ROOT)
-        if SKIPPED_DIRS & set(relative.parts) or relative.parts[0] == "bench":
-            continue
-        if relative.as_posix() not in NOT_YET_CONVERTED:
+        if not SKIPPED_DIRS & set(relative.parts):
             files.append(path)
     return files
 
@@ -131,8 +101,3 @@ def prose(x):
         "line 9 g",
         "line 17 h",
     ]
-
-
-def test_skipped_files_exist():
-    missing = [f for f in NOT_YET_CONVERTED if not (ROOT / f).is_file()]
-    assert not missing, f"stale entries in NOT_YET_CONVERTED: {missing}"

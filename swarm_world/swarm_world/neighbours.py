@@ -56,14 +56,10 @@ class NeighbourTable:
     ) -> tuple[BoolArray, IntArray, FloatArray, FloatArray]:
         """The links of tick ``tick`` as the receivers know them; the table is updated.
 
-        Args:
-            key: (E,) the links in range and line of sight, ascending.
-            received: (E,) whose message arrived this tick.
-            rel_pos, rel_heading: (R, 2), (R,) the measurements of the R received links.
-
-        Returns:
-            ``(delivered (E,), age (D,), rel_pos (D, 2), rel_heading (D,))`` for the D
-            delivered links, in ``key`` order.
+        ``key`` (E,) are the links in range and line of sight, ascending; ``received`` (E,)
+        says whose message arrived this tick; ``rel_pos`` (R, 2) m and ``rel_heading`` (R,) rad
+        are the measurements of the R received links. Returns ``(delivered (E,), age (D,),
+        rel_pos (D, 2), rel_heading (D,))`` for the D delivered links, in ``key`` order.
         """
         last, row = self.last_heard(key)
         age = np.where(received, 0, tick - last)

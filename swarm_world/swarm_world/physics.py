@@ -94,12 +94,8 @@ class DiscPhysics:
         return by_id[np.searchsorted(ours, native_ids, sorter=by_id)]
 
     def set_velocities(self, velocity: FloatArray, omega: FloatArray) -> None:
-        """Command the motion of all live bodies; the command holds until changed.
-
-        Args:
-            velocity: (n, 2) world-frame velocities, m/s.
-            omega: (n,) angular velocities, rad/s (counter-clockwise positive).
-        """
+        """Command the motion of all live bodies, ``velocity`` (n, 2) world-frame, m/s, and
+        ``omega`` (n,) rad/s (counter-clockwise positive); the command holds until changed."""
         self._command_v = np.array(velocity, dtype=np.float64).reshape(len(self.bodies), 2)
         self._command_w = np.array(omega, dtype=np.float64).reshape(len(self.bodies))
 

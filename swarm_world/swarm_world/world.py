@@ -242,15 +242,9 @@ class World:
         return cmd * np.minimum(1.0, cap / np.maximum(norm, 1e-300))[:, None]
 
     def step(self, commands: FloatArray) -> IntArray:
-        """Advance one tick.
-
-        Args:
-            commands: (m, 2) desired motion vectors of the live robots in ``ids`` order, in
-                each robot's body frame, m/s.
-
-        Returns:
-            Global ids of the robots that failed (and were removed) in this tick.
-        """
+        """Advance one tick under ``commands`` (m, 2), the desired motion vectors of the live
+        robots in ``ids`` order, each in its robot's body frame, m/s; returns the global ids
+        of the robots that failed (and were removed) in this tick."""
         s = self.scenario
         cmd = self._sanitise(commands)
         f_speed, f_turn = wheel_noise(self._actuation_rng, s.robots, s.speed_noise, s.turn_noise)
