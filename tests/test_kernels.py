@@ -29,10 +29,11 @@ TICKS = 130
 
 
 def record(out: Path, ticks: int = TICKS) -> None:
-    """Run 60 robots, strategy all, with failures and message loss, for `ticks` ticks and
-    save every tick's broadcast table (its `command` field is the command)."""
+    """Run 60 robots, strategy stretch (every mechanism: All's and ours), with failures and
+    message loss, for `ticks` ticks and save every tick's broadcast table (its `command` field
+    is the command)."""
     scenario, params = load_trial(
-        None, strategy="all", robots=60, leaders=3, seed=4, failure_rate=0.1, message_loss=0.1
+        None, strategy="stretch", robots=60, leaders=3, seed=4, failure_rate=0.1, message_loss=0.1
     )
     trial = Trial(scenario, params)
     tables: dict[str, list[np.ndarray]] = {f.name: [] for f in fields(Broadcast)}
@@ -56,6 +57,7 @@ def test_plain_python_and_compiled_rules_agree_bit_for_bit(tmp_path):
     assert np.abs(a["command"]).max() > 0.01, "the swarm must move for the test to mean much"
     assert (a["leader_hops"] < np.iinfo(np.int32).max).any()
     assert (a["thickness"] > 0).any() and (a["density"] > 0).any()
+    assert (a["demand"] == 1).any() and ((0 < a["demand"]) & (a["demand"] < 1)).any()
     for name in a.files:
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
@@ -66,8 +68,8 @@ import numpy as np
 from numba.core.registry import CPUDispatcher
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_robot import boundary, controller, density, flocking, gabriel, leader, local_view
-from swarm_robot import neighbourhood, smoothing, tension, thickness, wire
+from swarm_robot import boundary, controller, critical, demand, density, flocking, gabriel
+from swarm_robot import leader, local_view, neighbourhood, smoothing, tension, thickness, wire
 from swarm_robot.params import ControllerParams
 from swarm_world.medium import distinct_heard, select
 
@@ -82,9 +84,9 @@ _, batch = wire.view_from_msg(wire.view_to_msg(ids, view, heard_ids, heard_row, 
 one = select(view, np.array([3]))
 single = wire.single_view_from_msg(wire.single_view_to_msg(3, one), one.own)
 for v in (view, batch, single):
-    controller.step(v, ControllerParams.preset("all"))
-modules = (boundary, controller, density, flocking, gabriel, leader, local_view, neighbourhood,
-           smoothing, tension, thickness)
+    controller.step(v, ControllerParams.preset("stretch"))
+modules = (boundary, controller, critical, demand, density, flocking, gabriel, leader,
+           local_view, neighbourhood, smoothing, tension, thickness)
 kernels = [k for m in modules for k in vars(m).values() if isinstance(k, CPUDispatcher)]
 print(len(kernels), sum(sum(k.stats.cache_hits.values()) for k in kernels),
       sum(sum(k.stats.cache_misses.values()) for k in kernels))

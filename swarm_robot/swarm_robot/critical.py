@@ -47,6 +47,7 @@ def critical_kernel(
     start: np.ndarray,
     count: np.ndarray,
     leader_hops: np.ndarray,
+    rows: np.ndarray,
     closing: float,
     slack: float,
     radio_range: float,
@@ -54,7 +55,8 @@ def critical_kernel(
     cap: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Per link: critical (E,); per robot: tense, has_critical, leader_near (B,) and the pull
-    (B, 2), as the module says. closing = (s R)^2, slack = c R, all in m."""
+    (B, 2), as the module says. Link e heard row rows[e] of the broadcasts' leader_hops
+    (n, L); closing = (s R)^2, slack = c R, all in m."""
     links, robots = x.shape[0], start.shape[0]
     critical = np.zeros(links, np.bool_)
     tense = np.zeros(robots, np.bool_)
@@ -66,7 +68,7 @@ def critical_kernel(
         for e in range(first, last):
             to_leader = False
             for leader in range(leader_hops.shape[1]):
-                to_leader |= leader_hops[e, leader] == 0
+                to_leader |= leader_hops[rows[e], leader] == 0
             leader_near[b] |= to_leader
             alone = True
             if not to_leader:
@@ -90,6 +92,7 @@ def critical_kernel(
 
 def critical_links(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> CriticalState:
     """Which links are critical, which robots are tense, and their pull toward tense links."""
+    table, rows = view.heard.table_rows()
     closing = (p.critical_share * p.radio_range) ** 2
     critical, tense, has_critical, leader_near, force = critical_kernel(
         nb.x,
@@ -97,7 +100,8 @@ def critical_links(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> C
         nb.distance,
         nb.start,
         nb.count,
-        view.heard.leader_hops,
+        table.leader_hops,
+        rows,
         closing,
         p.critical_slack * p.radio_range,
         p.radio_range,

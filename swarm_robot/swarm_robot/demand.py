@@ -30,6 +30,7 @@ from swarm_robot.params import ControllerParams
 @kernel
 def demand_kernel(
     heard: np.ndarray,
+    rows: np.ndarray,
     x: np.ndarray,
     y: np.ndarray,
     distance: np.ndarray,
@@ -42,15 +43,16 @@ def demand_kernel(
     chain_decay: float,
     weight: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(B,) D(r) and (B, 2) m/s the pull of the free robots toward their neediest neighbour."""
+    """(B,) D(r) and (B, 2) m/s the pull of the free robots toward their neediest neighbour;
+    link e heard row rows[e] of the broadcasts' demand `heard` (n,)."""
     robots = start.shape[0]
     demand = np.zeros(robots)
     force = np.zeros((robots, 2))
     for b in range(robots):
         best, at = 0.0, -1
         for e in range(start[b], start[b] + count[b]):
-            if heard[e] > best:
-                best, at = heard[e], e
+            if heard[rows[e]] > best:
+                best, at = heard[rows[e]], e
         best = min(best, 1.0)
         demand[b] = 1.0 if tense[b] else (chain_decay if chain[b] else decay) * best
         if free[b] and at >= 0 and distance[at] > 0.0:
@@ -65,8 +67,10 @@ def demand_flow(
 ) -> tuple[np.ndarray, np.ndarray]:
     """((B,) demand to broadcast, (B, 2) m/s pull of the robots free to move)."""
     free = ~crit.has_critical & ~crit.leader_near & (view.leader < 0)
+    table, rows = view.heard.table_rows()
     return demand_kernel(
-        view.heard.demand,
+        table.demand,
+        rows,
         nb.x,
         nb.y,
         nb.distance,
