@@ -1,4 +1,4 @@
-"""Benchmark the headless engine (`swarm_eval.engine.Trial`), strategy `all`, 5 leaders.
+"""Benchmark the headless engine (`swarm_eval.engine.Trial`), strategy `all` (or `--strategy`), 5 leaders.
 
 For each swarm size N (the arena scales with N) the trial first runs `--warmup` ticks of
 settling untimed, then `--ticks` timed ticks of `Trial.step`. Printed per N: steps/s, the cost
@@ -17,7 +17,8 @@ wall time the process had a processor (cpu st/s: steps per second of process tim
 machine compare ratios measured in one run, or the best of alternating runs, not numbers of
 different sessions.
 
-Run: .venv/bin/python bench/bench_engine.py [--robots 100 400 1600 10000] [--profile]
+Run: .venv/bin/python bench/bench_engine.py [--robots 100 400 1600 10000] [--strategy stretch]
+[--profile]
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from swarm_eval import engine
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
 from swarm_robot import controller
+from swarm_robot.params import STRATEGIES
 
 STAGES = ("sense", "evaluation", "view", "controller", "world")
 
@@ -77,9 +79,9 @@ def restore() -> None:
     engine.controller = controller
 
 
-def make_trial(robots: int, warmup: int, ticks: int) -> Trial:
+def make_trial(strategy: str, robots: int, warmup: int, ticks: int) -> Trial:
     scenario, params = load_trial(
-        None, strategy="all", robots=robots, leaders=5, max_time=(warmup + ticks + 60) / 60.0
+        None, strategy=strategy, robots=robots, leaders=5, max_time=(warmup + ticks + 60) / 60.0
     )
     return Trial(scenario, params)
 
@@ -92,9 +94,11 @@ def run_ticks(trial: Trial, ticks: int) -> int:
     return ticks
 
 
-def measure(robots: int, warmup: int, ticks: int, profile: bool) -> dict[str, float]:
+def measure(
+    strategy: str, robots: int, warmup: int, ticks: int, profile: bool
+) -> dict[str, float]:
     """Steps/s, us per robot-step and the per-stage share of one size."""
-    trial = make_trial(robots, warmup, ticks)
+    trial = make_trial(strategy, robots, warmup, ticks)
     clock = Clock()
     instrument(trial, clock)
     try:
@@ -137,9 +141,11 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=300, help="untimed ticks first")
     parser.add_argument("--ticks", type=int, default=300, help="timed ticks")
     parser.add_argument("--profile", action="store_true", help="print the top cProfile entries")
+    parser.add_argument("--strategy", choices=STRATEGIES, default="all")
     args = parser.parse_args()
     load = os.getloadavg()
-    rows = [measure(n, args.warmup, args.ticks, args.profile) for n in args.robots]
+    rows = [measure(args.strategy, n, args.warmup, args.ticks, args.profile) for n in args.robots]
+    print(f"strategy {args.strategy}")
     print(f"load average before: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     header = f"{'N':>5} {'links/r':>7} {'steps/s':>8} {'us/r-step':>9} {'cpu st/s':>8} {'cpu':>5}"
     print(header + "".join(f" {s:>10}" for s in (*STAGES, "other")))
