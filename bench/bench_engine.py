@@ -1,4 +1,4 @@
-"""Benchmark the headless engine (`swarm_eval.engine.Trial`), strategy `all` (or `--strategy`), 5 leaders.
+"""Benchmark the headless engine (`swarm_eval.engine.Trial`): 5 leaders, any `--strategy`.
 
 For each swarm size N (the arena scales with N) the trial first runs `--warmup` ticks of
 settling untimed, then `--ticks` timed ticks of `Trial.step`. Printed per N: steps/s, the cost
@@ -94,9 +94,7 @@ def run_ticks(trial: Trial, ticks: int) -> int:
     return ticks
 
 
-def measure(
-    strategy: str, robots: int, warmup: int, ticks: int, profile: bool
-) -> dict[str, float]:
+def measure(strategy: str, robots: int, warmup: int, ticks: int, profile: bool) -> dict[str, float]:
     """Steps/s, us per robot-step and the per-stage share of one size."""
     trial = make_trial(strategy, robots, warmup, ticks)
     clock = Clock()
