@@ -116,7 +116,7 @@ def run_plan(values: dict[str, str]) -> RunPlan:
     try:
         args = parser.parse_args(swarm_launch_argv(values))
     except argparse.ArgumentError as error:
-        raise ConfigError(str(error)) from error
+        raise ConfigError(error.argument_name or "arguments", error.message) from error
     shared = launch.shared_parameters(args)
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="swarm-launch-"))
     log_dir.mkdir(parents=True, exist_ok=True)
