@@ -23,7 +23,7 @@ import pytest
 import yaml
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Message
+from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from processes import ros_env, start, stop, wait_for_line
@@ -40,6 +40,8 @@ pytestmark = pytest.mark.timeout(120)
 
 DOMAIN_OFFSET = 37
 ROBOTS, LEADERS, MAX_TIME, FAILURE_RATE = 36, 3, 8.0, 0.02
+KEPT_TICKS = 60
+"""Ground-truth ticks the SIGKILLed recorder must have in complete chunks before the kill."""
 DEFAULT_TOPICS = {
     "/clock": "rosgraph_msgs/msg/Clock",
     topics.GROUND_TRUTH: "swarm_msgs/msg/GroundTruth",
@@ -90,7 +92,9 @@ def record_run(directory: Path, domain: int, kill_one: bool = False) -> Recorded
         procs.append(evaluator)
         if kill_one:
             wait_for_line(directory / "world.log", "running", 30)
-            time.sleep(3.0)
+            mcap = killed / "killed_0.mcap"
+            late = {topics.COMMANDS: 0, topics.batch_views("r0"): 0}
+            wait_for_complete_messages(mcap, {topics.GROUND_TRUTH: KEPT_TICKS, **late}, 120)
             recorders["killed"].send_signal(signal.SIGKILL)
         assert evaluator.wait(timeout=60) == 0
         time.sleep(0.5)  # the report reaches the recorder (it is latched anyway)
@@ -331,15 +335,28 @@ def test_time_range_and_timestamps(run):
     assert [t for t, _, _ in truths] == sorted(t for t, _, _ in truths)
 
 
-def complete_chunk_messages(path: Path) -> int:
-    """Messages readable from a (truncated) MCAP file by streaming, before the damage."""
-    count = 0
+def complete_chunk_messages(path: Path, topic: str | None = None) -> int:
+    """Messages (of `topic`, or all) readable from a (truncated, or still being written) MCAP
+    file by streaming, before the damage or the end."""
+    count, channels = 0, {}
     try:
         for record in StreamReader(str(path)).records:
-            count += isinstance(record, Message)
-    except McapError:
+            if isinstance(record, Channel):
+                channels[record.id] = record.topic
+            elif isinstance(record, Message):
+                count += topic is None or channels.get(record.channel_id) == topic
+    except (McapError, OSError):
         pass
     return count
+
+
+def wait_for_complete_messages(path: Path, more_than: dict[str, int], timeout: float) -> None:
+    """Until complete chunks of the MCAP file being written at `path` hold more messages of
+    each topic than `more_than` says (however slowly a loaded machine runs the swarm)."""
+    deadline = time.monotonic() + timeout
+    while any(complete_chunk_messages(path, t) <= n for t, n in more_than.items()):
+        assert time.monotonic() < deadline, f"{path}: not {more_than} in {timeout} s"
+        time.sleep(0.5)
 
 
 def test_sigkill_keeps_complete_chunks_and_recovers(run, tmp_path):
@@ -359,7 +376,7 @@ def test_sigkill_keeps_complete_chunks_and_recovers(run, tmp_path):
     kept = decoded(killed, topics.GROUND_TRUTH)
     full = {m.tick: raw for _, m, raw in decoded(run.bag, topics.GROUND_TRUTH)}
     assert [m.tick for _, m, _ in kept] == list(range(len(kept)))
-    assert len(kept) > 60, "a few seconds of the run survived the kill"
+    assert len(kept) > KEPT_TICKS, "a few seconds of the run survived the kill"
     assert all(raw == full[m.tick] for _, m, raw in kept), "the same bytes as the full bag"
     counts = {
         t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]
