@@ -1,7 +1,9 @@
 """`swarm-sim`: run trials headless and print one JSON object per trial.
 
 Progress (trial, simulated time, live robots) goes to stderr every 10 s of wall time; Ctrl-C
-stops after the trials already printed (exit code 130).
+stops at the end of the current tick, after the trials already printed (exit code 130). The
+signal only sets a flag that the tick hook reads: a KeyboardInterrupt raised inside a compiled
+kernel would surface as numba's SystemError instead.
 """
 
 from __future__ import annotations
@@ -28,13 +30,23 @@ def parser() -> ArgumentParser:
 
 
 class Progress:
-    """on_tick hook: a line on stderr every PROGRESS_PERIOD s."""
+    """on_tick hook: a line on stderr every PROGRESS_PERIOD s; KeyboardInterrupt at the first
+    tick after a SIGINT (`interrupt`)."""
+
+    interrupted = False
 
     def __init__(self, trial: int, trials: int) -> None:
         self.label = f"trial {trial + 1}/{trials}"
         self.next = time.monotonic() + PROGRESS_PERIOD
 
+    @classmethod
+    def interrupt(cls, signum: int, frame: object) -> None:
+        """SIGINT handler: note it; the next tick stops the run."""
+        cls.interrupted = True
+
     def __call__(self, trial: Trial) -> None:
+        if Progress.interrupted:
+            raise KeyboardInterrupt
         if time.monotonic() < self.next:
             return
         self.next += PROGRESS_PERIOD
@@ -58,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"swarm-sim: {error}", file=sys.stderr)
         return 2
     # Ctrl-C even when started with SIGINT ignored (e.g. in the background of a script).
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, Progress.interrupt)
     try:
         for k in range(args.trials):
             trial = Trial(scenario.replace(seed=scenario.seed + k), params)

@@ -46,6 +46,9 @@ from swarm_world.world import World
 
 MODES = ("lockstep", "realtime")
 
+TRUTH_GRACE = 10.0
+"""s the world waits before tick 0 for its ground truth to have a subscriber (the evaluator)."""
+
 
 @dataclass(frozen=True)
 class WorldOptions:
@@ -333,6 +336,20 @@ class WorldNode(Node):
         batches = any(not host.per_robot for host in self.hosts.values())
         return views and commands and (not batches or self.count_publishers(topics.COMMANDS) > 0)
 
+    def wait_for_listener(self, executor: SingleThreadedExecutor) -> None:
+        """Give the ground truth's subscribers (the evaluator) up to TRUTH_GRACE s to be
+        matched, so that a slow DDS discovery on a loaded machine does not hide tick 0 and the
+        first ticks from them; a world that nobody evaluates starts after that, with a warning."""
+        deadline = time.monotonic() + TRUTH_GRACE
+        while self.truth.get_subscription_count() == 0 and rclpy.ok():
+            if time.monotonic() > deadline:
+                self.get_logger().warning(
+                    f"no subscriber of {topics.GROUND_TRUTH} after {TRUTH_GRACE:g} s: "
+                    "starting anyway (nothing evaluates this run from its first tick)"
+                )
+                return
+            executor.spin_once(timeout_sec=0.1)
+
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Wait for every robot to be hosted, then tick until the run ends."""
         deadline = time.monotonic() + self.options.start_timeout
@@ -349,6 +366,7 @@ class WorldNode(Node):
                     f"robot topics not matched within {self.options.start_timeout} s"
                 )
             executor.spin_once(timeout_sec=0.1)
+        self.wait_for_listener(executor)
         for host in self.hosts.values():
             host.last_heard = time.monotonic()
         self.get_logger().info("all robots hosted; running")
