@@ -5,6 +5,10 @@ It checks every tick after warm-up with the same evaluation code as the headless
 writes the result JSON, with the same fields as `swarm-sim` plus the final positions. A run
 that reaches max_time connected is reported with disconnected = false. Restarted in the middle
 of a run, it simply resumes from the next ground truth it receives.
+
+It evaluates one run: the one whose token (`run`, GroundTruth.run) it is given, or else the
+first one it hears. Ground truth of another run (a second world on the domain) is ignored
+with a warning, and its report carries the token, so it stops only the world of its run.
 """
 
 from __future__ import annotations
@@ -18,7 +22,6 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Point
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from swarm_eval.config import output_file
@@ -38,6 +41,7 @@ class EvaluatorOptions:
     """The evaluator's own parameters; see OPTIONS."""
 
     result_path: str = ""
+    run: str = ""
 
     def __post_init__(self) -> None:
         OPTIONS.validate(self)
@@ -55,7 +59,10 @@ def _writable(o: EvaluatorOptions) -> str | None:
 
 OPTIONS = Schema(
     EvaluatorOptions,
-    {"result_path": Limit("result JSON file written at the end (empty: none)")},
+    {
+        "result_path": Limit("result JSON file written at the end (empty: none)"),
+        "run": Limit("token of the run to evaluate (empty: the first one heard)"),
+    },
     (Relation("result_path", _writable),),
 )
 
@@ -65,7 +72,8 @@ class EvaluatorNode(Node):
         super().__init__("evaluator")
         values = ros_params.declare(self, SCENARIO_SCHEMA, names=SCENARIO_KEYS)
         self.scenario = Scenario.from_dict(values)
-        self.result_path = EvaluatorOptions(**ros_params.declare(self, OPTIONS)).result_path
+        options = EvaluatorOptions(**ros_params.declare(self, OPTIONS))
+        self.result_path, self.run = options.result_path, options.run
         self.evaluator: Evaluator | None = None
         self.outcome: Outcome | None = None
         self.final: GroundTruth | None = None
@@ -81,7 +89,7 @@ class EvaluatorNode(Node):
         )
 
     def on_truth(self, msg: GroundTruth) -> None:
-        if self.outcome is not None:
+        if self.outcome is not None or not self.of_this_run(msg.run):
             return
         if self.evaluator is None:
             self.evaluator = Evaluator(msg.robots, msg.radio_range, msg.robot_radius)
@@ -102,6 +110,20 @@ class EvaluatorNode(Node):
             self.final = msg
             self.finish()
 
+    def of_this_run(self, run: str) -> bool:
+        """Whether ground truth of run `run` is evaluated here (the first run heard if no
+        token was given); another run's is ignored with a warning."""
+        if not self.run:
+            self.run = run
+            self.get_logger().info(f"evaluating run {run}")
+        if run != self.run:
+            self.get_logger().warning(
+                f"ground truth of another run ({run}) ignored: a second world on this domain? "
+                f"(evaluating run {self.run})",
+                throttle_duration_sec=5.0,
+            )
+        return run == self.run
+
     def finish(self) -> None:
         out, msg, s = self.outcome, self.final, self.scenario
         report = DisconnectionReport(
@@ -118,6 +140,7 @@ class EvaluatorNode(Node):
             strategy=s.strategy,
             seed=s.seed,
             failure_rate=s.failure_rate,
+            run=self.run,
         )
         report.header.stamp = msg.header.stamp
         report.leader_positions = [Point(x=x, y=y) for x, y in out.leader_positions]
@@ -164,19 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     node = ros_params.start_node("evaluator", argv, EvaluatorNode)
     if node is None:
         return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
+    with ros_params.spinning(node) as executor:
         while rclpy.ok() and node.outcome is None:
             executor.spin_once(timeout_sec=0.5)
         for _ in range(10):
             executor.spin_once(timeout_sec=0.05)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
     return 0
 
 

@@ -1,23 +1,35 @@
 """`swarm-launch`: start a whole distributed run as separate OS processes and wait for its end.
 
-World, N robot processes, the evaluator and (with --bag) the recorder, each a ROS 2
-executable with one params file, in a DDS domain of the run's own. Progress (simulated time,
-real-time factor, live robots) goes to stderr, each process's log to --log-dir, and the
-evaluator's result JSON to stdout. Ctrl-C stops every process cleanly. The exit code is the
-evaluator's; 1 if another process died before the end, 2 for bad arguments.
+World, N robot processes (nodes robots_0, robots_1, ...), the evaluator and (with --bag) the
+recorder, each a ROS 2 executable with one params file, in a DDS domain of the run's own
+(checked free of other swarms first). Progress (simulated time, real-time factor, live
+robots) goes to stderr, each process's log to --log-dir, and the evaluator's result JSON to
+stdout. Every process dies with the launcher, even when it is SIGKILLed.
+
+A process that dies during the run is named on stderr. A robots process: the world fails
+its robots (process_lost) and the run goes on. The recorder: the run goes on and its bag
+needs swarm-bag-recover. The evaluator: it is restarted and resumes from the next ground
+truth. The world: the run is lost.
+
+Exit codes: 0 the run completed; 3 it completed (result written) but a process died during
+it; 1 the run was lost (the world died, or no result); 2 bad arguments or a busy
+--domain-id; 130 / 143 stopped by Ctrl-C / SIGTERM (every process stopped first).
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import os
+import secrets
 import shutil
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,24 +52,60 @@ from swarm_world.world_node import WorldOptions
 WORLDS = ("world", "ideal_world")
 
 
+DOMAINS = range(0, 102)
+"""ROS_DOMAIN_IDs allowed: 0..101, the range the ROS 2 docs give as safe on Linux (higher ids
+reach the ephemeral ports)."""
+DISCOVERY_WINDOW = 2.0
+"""s the launcher listens on a domain for another swarm before it uses the domain."""
+TRIES = 5
+"""Domains the launcher tries before it gives up choosing one."""
+SWARM_TOPICS = ("/swarm/ground_truth", "/swarm/join")
+"""Topics whose presence shows that a swarm runs on a domain."""
+RESTARTS = 3
+"""How often a dead evaluator is restarted."""
+LOST = 3
+"""Exit code: the run completed, but a process died during it."""
+PR_SET_PDEATHSIG = 1
+_LIBC = ctypes.CDLL(None, use_errno=True)
+
+
+def _dies_with(parent: int) -> Callable[[], None]:
+    """A preexec_fn: the child gets SIGTERM when `parent` dies (Linux prctl)."""
+
+    def preexec() -> None:
+        _LIBC.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent:
+            os._exit(1)
+
+    return preexec
+
+
 @dataclass
 class Process:
+    """One process of the run; `on_death` says what its death means: `fatal` (the run is
+    lost), `lost` (the run goes on; `note` says what it costs) or `restart`."""
+
     name: str
     argv: list[str]
     log: Path
+    on_death: str = "fatal"
+    note: str = ""
     popen: subprocess.Popen | None = None
-    essential: bool = True
+    starts: int = 0
     extra_env: dict[str, str] = field(default_factory=dict)
 
     def start(self, env: dict[str, str]) -> None:
-        with self.log.open("w") as log:
+        with self.log.open("a" if self.starts else "w") as log:
             self.popen = subprocess.Popen(
                 self.argv,
                 stdout=log,
                 stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
                 env={**env, **self.extra_env},
                 start_new_session=True,
+                preexec_fn=_dies_with(os.getpid()),
             )
+        self.starts += 1
 
     def poll(self) -> int | None:
         return self.popen.poll()
@@ -65,6 +113,20 @@ class Process:
     def stop(self, sig: int = signal.SIGINT) -> None:
         if self.popen.poll() is None:
             self.popen.send_signal(sig)
+
+
+def domain_id(text: str) -> int:
+    """An allowed ROS_DOMAIN_ID (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value not in DOMAINS:
+        raise argparse.ArgumentTypeError(
+            f"{value} not allowed; must be {DOMAINS.start}..{DOMAINS.stop - 1} "
+            "(the ROS_DOMAIN_IDs safe on Linux)"
+        )
+    return value
 
 
 def parser() -> argparse.ArgumentParser:
@@ -83,7 +145,11 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--mode", choices=("batch", "per_robot"), default="batch")
     ap.add_argument("--realtime", action="store_true", help="tick at 60 Hz wall clock")
     ap.add_argument("--world", choices=WORLDS, default="world", help="world executable")
-    ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID (default: one of the run's own)")
+    ap.add_argument(
+        "--domain-id",
+        type=domain_id,
+        help="ROS_DOMAIN_ID, 0..101 (default: a free one of the run's own)",
+    )
     ap.add_argument("--result", help="result JSON file (default: LOG_DIR/result.json)")
     ap.add_argument("--bag", help="record a rosbag2 (MCAP) bag into this directory")
     ap.add_argument("--log-dir", help="process logs (default: a new temporary directory)")
@@ -107,6 +173,7 @@ LAUNCHER_KEYS = {
     "process_name": "use --processes",
     "result_path": "use --result",
     "bag": "use --bag",
+    "run": "swarm-launch gives each run its own token",
 }
 """Node parameters that swarm-launch sets itself, and how to change them."""
 
@@ -206,6 +273,20 @@ def default_params() -> str:
     return str(Path(get_package_share_directory("swarm_eval")) / "config" / "all.yaml")
 
 
+def prepare(args: argparse.Namespace, shared: dict) -> tuple[Path, Path, Path]:
+    """The run's log directory, result file (removed if there) and params file, written with
+    `shared` and the run's own token (`run`: the evaluator stops only the world of its run)."""
+    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="swarm-launch-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    result = Path(args.result or log_dir / "result.json")
+    result.unlink(missing_ok=True)
+    params = log_dir / "params.yaml"
+    ros = {name: ros_params.to_ros(parameter_key(name), v) for name, v in shared.items()}
+    ros["run"] = secrets.token_hex(6)
+    params.write_text(dump_yaml({"/**": {"ros__parameters": ros}}))
+    return log_dir, result, params
+
+
 def plan(
     args: argparse.Namespace, shared: dict, params_path: Path, log_dir: Path, result: Path
 ) -> list[Process]:
@@ -217,38 +298,46 @@ def plan(
     procs = [Process("world", [args.world, *ros, "-p", f"mode:={mode}"], log_dir / "world.log")]
     if args.bag:
         argv = ["recorder", *sim, "-p", f"bag:={args.bag}"]
-        procs.append(Process("recorder", argv, log_dir / "recorder.log"))
+        note = f"the bag is incomplete: swarm-bag-recover {args.bag} restores its complete chunks"
+        procs.append(Process("recorder", argv, log_dir / "recorder.log", "lost", note))
     bounds = [round(k * robots / args.processes) for k in range(args.processes + 1)]
     for k in range(args.processes):
         first, count = bounds[k], bounds[k + 1] - bounds[k]
         if count:
-            own = {
-                "first_id": first,
-                "count": count,
-                "leaders": leaders,
-                "mode": args.mode,
-                "process_name": f"robots_{k}",
-            }
-            argv = ["robots", *sim, *(f for key, v in own.items() for f in ("-p", f"{key}:={v}"))]
-            procs.append(Process(f"robots_{k}", argv, log_dir / f"robots_{k}.log"))
+            own = {"first_id": first, "count": count, "leaders": leaders, "mode": args.mode}
+            params = [f for key, v in own.items() for f in ("-p", f"{key}:={v}")]
+            argv = ["robots", *sim, "-r", f"__node:=robots_{k}", *params]
+            note = "the world fails its robots (process_lost) once it has been silent"
+            procs.append(Process(f"robots_{k}", argv, log_dir / f"robots_{k}.log", "lost", note))
     argv = ["evaluator", *sim, "-p", f"result_path:={result}"]
-    procs.append(Process("evaluator", argv, log_dir / "evaluator.log"))
+    procs.append(Process("evaluator", argv, log_dir / "evaluator.log", "restart"))
     return procs
 
 
-class Progress:
-    """Simulated time and live robots from /clock and /swarm/failures, once every 2 s."""
+class Monitor:
+    """The launcher's node in the run's domain: whether another swarm runs there, the ROS
+    graph, and progress (simulated time and live robots from /clock and /swarm/failures,
+    once every 2 s)."""
 
-    def __init__(self, robots: int) -> None:
+    def __init__(self, domain: int, robots: int) -> None:
         import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
         from rosgraph_msgs.msg import Clock
 
         from swarm_msgs.msg import FailureEvent
         from swarm_robot import topics
 
-        rclpy.init()
-        self.node = Node("swarm_launch")
+        self.domain = domain
+        self.context = Context()
+        rclpy.init(
+            context=self.context, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO
+        )
+        self.node = Node("swarm_launch", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
         self.robots, self.alive, self.sim = robots, robots, 0.0
         self.node.create_subscription(Clock, "/clock", self.on_clock, topics.reliable(10))
         self.node.create_subscription(
@@ -262,10 +351,31 @@ class Progress:
     def on_failure(self, msg) -> None:
         self.alive -= len(msg.ids)
 
-    def spin(self, seconds: float) -> None:
-        import rclpy
+    def swarm_seen(self, window: float) -> str | None:
+        """A topic of another swarm seen on the domain within `window` s, or None."""
+        deadline = time.monotonic() + window
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.1)
+            names = {name for name, _ in self.node.get_topic_names_and_types()}
+            seen = [topic for topic in SWARM_TOPICS if topic in names]
+            if seen:
+                return seen[0]
+        return None
 
-        rclpy.spin_once(self.node, timeout_sec=seconds)
+    def wait_for_subscriber(self, proc: Process, topic: str, timeout: float) -> None:
+        """Until `topic` has a subscriber in the graph (or `proc` died, or `timeout` s)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and proc.poll() is None:
+            if self.node.count_subscribers(topic) > 0:
+                return
+            self.spin(0.1)
+        print(
+            f"swarm-launch: {proc.name} not ready after {timeout} s; see {proc.log}",
+            file=sys.stderr,
+        )
+
+    def spin(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
         now = time.monotonic()
         if now - self.last >= 2.0:
             factor = (self.sim - self.last_sim) / (now - self.last)
@@ -278,27 +388,37 @@ class Progress:
             )
 
     def close(self) -> None:
-        import rclpy
-
+        self.executor.shutdown()
         self.node.destroy_node()
-        rclpy.try_shutdown()
+        self.context.try_shutdown()
 
 
-def wait_for_log(proc: Process, needle: str, timeout: float) -> None:
-    """Block until the process logged `needle` (or died, or `timeout` s passed)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline and proc.poll() is None:
-        if needle in proc.log.read_text():
-            return
-        time.sleep(0.1)
-    print(f"swarm-launch: {proc.name} not ready after {timeout} s; see {proc.log}", file=sys.stderr)
+def candidate_domains(given: int | None) -> list[int]:
+    """The domain given, or TRIES of the launcher's own (from its pid, never 0)."""
+    if given is not None:
+        return [given]
+    first = os.getpid() % (DOMAINS.stop - 1)
+    return [1 + (first + k) % (DOMAINS.stop - 1) for k in range(TRIES)]
+
+
+def free_domain(candidates: list[int], robots: int) -> Monitor | None:
+    """A Monitor on the first of `candidates` where no other swarm is seen, or None."""
+    for domain in candidates:
+        monitor = Monitor(domain, robots)
+        seen = monitor.swarm_seen(DISCOVERY_WINDOW)
+        if seen is None:
+            return monitor
+        print(f"swarm-launch: domain {domain} is in use by another swarm ({seen})", file=sys.stderr)
+        monitor.close()
+    return None
 
 
 def stop_all(procs: list[Process], grace: float = 10.0) -> None:
-    for proc in procs:
+    started = [proc for proc in procs if proc.popen is not None]
+    for proc in started:
         proc.stop(signal.SIGINT)
     deadline = time.monotonic() + grace
-    for proc in procs:
+    for proc in started:
         try:
             proc.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
         except subprocess.TimeoutExpired:
@@ -306,33 +426,105 @@ def stop_all(procs: list[Process], grace: float = 10.0) -> None:
             proc.popen.wait()
 
 
-def supervise(procs: list[Process], progress: Progress, grace: float = 15.0) -> int:
-    """Wait for the evaluator's exit code; 1 if another process fails first. The world ends
-    by itself (code 0) once the evaluator has reported, so that is no failure."""
-    evaluator = next(p for p in procs if p.name == "evaluator")
+def exited(code: int) -> str:
+    """How a process ended, in words."""
+    killed = f" ({signal.Signals(-code).name})" if code < 0 else ""
+    return f"exited with code {code}{killed}"
+
+
+def supervise(
+    procs: list[Process], monitor: Monitor, env: dict[str, str], grace: float = 15.0
+) -> int:
+    """Until the evaluator has reported: 0, or LOST if a process died on the way (each named
+    on stderr); 1 once the run is lost. The world ends by itself (code 0) once the evaluator
+    has reported, so that is no failure."""
+    running, lost = list(procs), False
     world_done: float | None = None
     while True:
-        progress.spin(0.2)
-        code = evaluator.poll()
-        if code is not None:
-            return code
-        for proc in procs:
+        monitor.spin(0.2)
+        for proc in [p for p in running if p.poll() is not None]:
             code = proc.poll()
-            if code is None or proc is evaluator:
+            if proc.name == "evaluator" and code == 0:
+                return LOST if lost else 0
+            running.remove(proc)
+            if proc.name == "world" and code == 0:
+                world_done = time.monotonic()
                 continue
-            if code == 0 and proc.name == "world":
-                world_done = world_done or time.monotonic()
-                continue
-            print(
-                f"swarm-launch: {proc.name} exited with code {code} before the end; see {proc.log}",
-                file=sys.stderr,
-            )
-            return 1
+            say = f"swarm-launch: {proc.name} {exited(code)} before the end; see {proc.log}"
+            if proc.on_death == "restart" and proc.starts <= RESTARTS and world_done is None:
+                print(
+                    f"{say}; restarting it (it resumes from the next ground truth)", file=sys.stderr
+                )
+                proc.start(env)
+                running.append(proc)
+            elif proc.on_death == "lost":
+                print(f"{say}; the run goes on ({proc.note})", file=sys.stderr)
+            else:
+                print(say, file=sys.stderr)
+                return 1
+            lost = True
         if world_done and time.monotonic() - world_done > grace:
             print(
                 "swarm-launch: the world stopped but the evaluator did not report", file=sys.stderr
             )
             return 1
+
+
+class Stopped(Exception):
+    """The launcher got SIGINT or SIGTERM."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _stop(signum: int, _frame) -> None:
+    raise Stopped(signum)
+
+
+def run(args: argparse.Namespace, shared: dict) -> int:
+    """Start the run's processes in a free domain and supervise them to the end."""
+    log_dir, result, params_path = prepare(args, shared)
+    procs = plan(args, shared, params_path, log_dir, result)
+    missing = [p.argv[0] for p in procs if shutil.which(p.argv[0]) is None]
+    if missing:
+        print(
+            f"swarm-launch: executables not found: {', '.join(missing)} (source env.sh)",
+            file=sys.stderr,
+        )
+        return 2
+    monitor = free_domain(candidate_domains(args.domain_id), int(shared.get("robots", 400)))
+    if monitor is None:
+        where = "choose another --domain-id" if args.domain_id is not None else "no free domain"
+        print(f"swarm-launch: {where}; nothing started", file=sys.stderr)
+        return 2 if args.domain_id is not None else 1
+    env = {**os.environ, "ROS_DOMAIN_ID": str(monitor.domain)}
+    print(
+        f"swarm-launch: domain {monitor.domain}, {len(procs)} processes, logs in {log_dir}",
+        file=sys.stderr,
+    )
+    code = 1
+    try:
+        for proc in procs:
+            proc.start(env)
+            if proc.name == "recorder":
+                monitor.wait_for_subscriber(proc, SWARM_TOPICS[0], 60.0)
+        code = supervise(procs, monitor, env)
+    except Stopped as stop:
+        print(f"swarm-launch: {stop}; stopping every process", file=sys.stderr)
+        code = 128 + stop.signum
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+        stop_all(procs)
+        monitor.close()
+    if result.exists():
+        summary = json.loads(result.read_text())
+        print(json.dumps({k: v for k, v in summary.items() if k not in ("ids", "x", "y")}))
+    elif code in (0, LOST):
+        print("swarm-launch: the evaluator wrote no result", file=sys.stderr)
+        code = 1
+    return code
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -342,52 +534,13 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as error:
         print(f"swarm-launch: {error}", file=sys.stderr)
         return 2
-    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="swarm-launch-"))
-    log_dir.mkdir(parents=True, exist_ok=True)
-    result = Path(args.result or log_dir / "result.json")
-    result.unlink(missing_ok=True)
-    params_path = log_dir / "params.yaml"
-    ros = {name: ros_params.to_ros(parameter_key(name), v) for name, v in shared.items()}
-    params_path.write_text(dump_yaml({"/**": {"ros__parameters": ros}}))
-    missing = [
-        p.argv[0]
-        for p in plan(args, shared, params_path, log_dir, result)
-        if shutil.which(p.argv[0]) is None
-    ]
-    if missing:
-        print(
-            f"swarm-launch: executables not found: {', '.join(missing)} (source env.sh)",
-            file=sys.stderr,
-        )
-        return 2
-    domain = args.domain_id if args.domain_id is not None else 100 + os.getpid() % 100
-    os.environ["ROS_DOMAIN_ID"] = str(domain)
-    env = dict(os.environ)
-    procs = plan(args, shared, params_path, log_dir, result)
-    print(
-        f"swarm-launch: domain {domain}, {len(procs)} processes, logs in {log_dir}", file=sys.stderr
-    )
-    progress = Progress(int(shared.get("robots", 400)))
-    for proc in procs:
-        proc.start(env)
-        if proc.name == "recorder":
-            wait_for_log(proc, "recording /swarm/ground_truth", 30.0)
-    code = 1
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _stop)
     try:
-        code = supervise(procs, progress)
-    except KeyboardInterrupt:
-        print("swarm-launch: interrupted; stopping every process", file=sys.stderr)
-        code = 130
-    finally:
-        stop_all(procs)
-        progress.close()
-    if result.exists():
-        summary = json.loads(result.read_text())
-        print(json.dumps({k: v for k, v in summary.items() if k not in ("ids", "x", "y")}))
-    elif code == 0:
-        print("swarm-launch: the evaluator wrote no result", file=sys.stderr)
-        code = 1
-    return code
+        return run(args, shared)
+    except Stopped as stop:
+        print(f"swarm-launch: {stop}; nothing started", file=sys.stderr)
+        return 128 + stop.signum
 
 
 if __name__ == "__main__":

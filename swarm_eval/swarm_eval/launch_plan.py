@@ -12,11 +12,8 @@ An empty argument means swarm-launch's default.
 from __future__ import annotations
 
 import argparse
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-
-import yaml
 
 from swarm_eval import launch
 from swarm_robot import topics
@@ -118,12 +115,7 @@ def run_plan(values: dict[str, str]) -> RunPlan:
     except argparse.ArgumentError as error:
         raise ConfigError(error.argument_name or "arguments", error.message) from error
     shared = launch.shared_parameters(args)
-    log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="swarm-launch-"))
-    log_dir.mkdir(parents=True, exist_ok=True)
-    result = Path(args.result or log_dir / "result.json")
-    result.unlink(missing_ok=True)
-    params = log_dir / "params.yaml"
-    params.write_text(yaml.safe_dump({"/**": {"ros__parameters": shared}}))
+    log_dir, result, params = launch.prepare(args, shared)
     nodes = [
         NodeSpec(p.name, EXECUTABLE_PACKAGES[p.argv[0]], p.argv[0], p.argv[1:], p.extra_env)
         for p in launch.plan(args, shared, params, log_dir, result)

@@ -39,9 +39,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -209,19 +207,13 @@ def main(argv: list[str] | None = None) -> int:
     node = ros_params.start_node("recorder", argv, lambda: RecorderNode(args.bag, args.all_topics))
     if node is None:
         return 2
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.bag.close()
-        counts = ", ".join(f"{t.name} {t.message_count}" for t in node.bag.topics.values())
-        print(f"recorder: wrote {node.bag.path} ({counts or 'no topics'})", file=sys.stderr)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    with ros_params.spinning(node) as executor:
+        try:
+            executor.spin()
+        finally:
+            node.bag.close()
+            counts = ", ".join(f"{t.name} {t.message_count}" for t in node.bag.topics.values())
+            print(f"recorder: wrote {node.bag.path} ({counts or 'no topics'})", file=sys.stderr)
     return 0
 
 

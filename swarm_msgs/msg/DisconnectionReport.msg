@@ -46,3 +46,6 @@ uint64 seed
 
 # Robot failure rate per robot (1/s).
 float64 failure_rate
+
+# Token of the run evaluated (GroundTruth.run): a world stops only on a report of its own run.
+string run

@@ -43,3 +43,7 @@ float64 radio_range
 
 # Robot body radius (m).
 float64 robot_radius
+
+# Token of the run (chosen by the world, or given by swarm-launch): an evaluator evaluates
+# and stops only the run whose token it holds.
+string run

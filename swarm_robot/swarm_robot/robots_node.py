@@ -5,8 +5,11 @@ tick on /swarm/<name>/views and answers with one CommandBatch on /swarm/commands
 mode `per_robot`: one rclpy node per robot (all in this process, so one DDS participant),
 each on /robot_<id>/local_view and /robot_<id>/command.
 Either way every robot's rules see its own local view and nothing else; what it remembers is
-its own last broadcast. The process announces its robots on /swarm/join and exits cleanly
-when the world has been silent for `silence_timeout` seconds after it started talking.
+its own last broadcast. The process is named by its node name (`-r __node:=robots_1`; swarm-launch
+names them robots_0, robots_1, ...). It refuses to start (exit 1) when another process already
+serves its views topic (the same name, or per robot the same first robot); otherwise it
+announces its robots on /swarm/join and exits cleanly when the world has been silent for
+`silence_timeout` seconds after it started talking.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch, RobotCommand
@@ -28,6 +31,8 @@ from swarm_robot.params import STRATEGIES, ControllerParams
 from swarm_robot.schema import Limit, Relation, Schema
 
 MODES = ("batch", "per_robot")
+NAMESAKE_WINDOW = 1.0
+"""s a starting process looks for another process serving its views topic."""
 
 
 @dataclass(frozen=True)
@@ -62,7 +67,7 @@ OPTIONS = Schema(
         "first_id": Limit("id of the first robot of this process", low=0),
         "count": Limit("robots in this process", low=1),
         "process_name": Limit(
-            "name on /swarm/join and /swarm/<name>/views (empty: robots_<first_id>)"
+            "name on /swarm/join and /swarm/<name>/views (empty: the node's name)"
         ),
         "silence_timeout": Limit(
             "exit once the world has been silent this long", "s", low=0, open_low=True, runtime=True
@@ -104,7 +109,7 @@ class RobotsNode(Node):
         preset = asdict(ControllerParams.preset(o.strategy))
         self.params = ControllerParams(**ros_params.declare(self, CONTROLLER_SCHEMA, preset))
         self.mode, self.leaders = o.mode, o.leaders
-        self.process = o.process_name or f"robots_{o.first_id}"
+        self.process = o.process_name or self.get_name()
         first, count = o.first_id, o.count
         self.robots = Robots(np.arange(first, first + count), self.leaders, self.params)
         self.last_heard: float | None = None
@@ -115,7 +120,6 @@ class RobotsNode(Node):
                 LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.STREAM
             )
         controller.warm_up(self.leaders, self.params)
-        self.announce()
         self.get_logger().info(
             f"{self.process}: robots {first}..{first + count - 1}, strategy {o.strategy}, "
             f"mode {self.mode}"
@@ -124,6 +128,36 @@ class RobotsNode(Node):
     def set_options(self, options: RobotsOptions) -> None:
         self.options = options
         self.get_logger().info(f"options now {options}")
+
+    def views_topic(self) -> str:
+        first = int(self.robots.ids[0])
+        return (
+            topics.batch_views(self.process) if self.mode == "batch" else topics.robot_views(first)
+        )
+
+    def namesake(self, executor: SingleThreadedExecutor) -> bool:
+        """Whether another process serves this one's views topic (seen within
+        NAMESAKE_WINDOW s); if so it is logged as an error."""
+        topic, deadline = self.views_topic(), time.monotonic() + NAMESAKE_WINDOW
+        while time.monotonic() < deadline:
+            if self.count_subscribers(topic) > 1:
+                self.get_logger().error(
+                    f"another robots process already serves {topic}; refusing to start "
+                    "(give each process its own name, -r __node:=NAME, and its own robots)"
+                )
+                return True
+            executor.spin_once(timeout_sec=0.1)
+        return False
+
+    def serve(self, executor: SingleThreadedExecutor) -> None:
+        """Answer the world until it has been silent for silence_timeout."""
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.5)
+            if self.world_silent():
+                self.get_logger().info(
+                    f"{self.process}: world silent for {self.options.silence_timeout} s; exiting"
+                )
+                return
 
     def announce(self) -> None:
         msg = Join(name=self.process, per_robot=self.mode == "per_robot")
@@ -196,33 +230,21 @@ def main(argv: list[str] | None = None) -> int:
     host = ros_params.start_node("robots", argv, RobotsNode)
     if host is None:
         return 2
-    executor = SingleThreadedExecutor()
     nodes: list[Node] = [host]
     if host.mode == "per_robot":
         nodes += [RobotNode(int(robot), host.robots, host) for robot in host.robots.ids.tolist()]
-    for node in nodes:
-        executor.add_node(node)
-    code = 0
-    try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
-            if host.world_silent():
+    with ros_params.spinning(*nodes) as executor:
+        if host.namesake(executor):
+            return 1
+        host.announce()
+        try:
+            host.serve(executor)
+        finally:
+            if host.robots.ignored:
                 host.get_logger().info(
-                    f"{host.process}: world silent for {host.options.silence_timeout} s; exiting"
+                    f"{host.process}: ignored {host.robots.ignored} malformed broadcasts"
                 )
-                break
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if host.robots.ignored:
-            host.get_logger().info(
-                f"{host.process}: ignored {host.robots.ignored} malformed broadcasts"
-            )
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return 0
 
 
 if __name__ == "__main__":

@@ -8,6 +8,9 @@ an on-set callback, which refuses a bad value with the schema's message; the nod
 accepted values in its post-set callback. Overrides (``-p``, ``--params-file``) go through
 the same checks at declaration; an integer is taken for a float key. A mapping key (e.g.
 ``leader_params``) is a string parameter holding YAML, such as ``"{angles: [0, 3.14]}"``.
+
+A node process starts with `start_node` and spins its nodes inside `spinning`, which ends
+quietly on Ctrl-C or SIGTERM and always shuts rclpy down.
 """
 
 from __future__ import annotations
@@ -15,7 +18,8 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import contextmanager
 from typing import Any, TypeVar
 
 import rclpy
@@ -26,6 +30,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -147,6 +152,25 @@ def start_node(prog: str, argv: list[str] | None, make: Callable[[], N]) -> N | 
         print(f"{prog}: {error}", file=sys.stderr)
         rclpy.try_shutdown()
         return None
+
+
+@contextmanager
+def spinning(*nodes: Node) -> Iterator[SingleThreadedExecutor]:
+    """An executor of `nodes` for the with-block. Ctrl-C and SIGTERM (KeyboardInterrupt,
+    ExternalShutdownException) end the block quietly; however it ends, the executor and the
+    nodes are destroyed and rclpy is shut down."""
+    executor = SingleThreadedExecutor()
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        yield executor
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
 
 
 def _init_quietly(argv: list[str] | None) -> str:

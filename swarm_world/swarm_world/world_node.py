@@ -6,6 +6,10 @@ commands and new broadcasts, steps the physics, injects failures and drags the l
 publishes /clock, ground truth, failure events and markers. See swarm_robot.topics for the
 contract a bridge to real robots implements.
 
+The run has a token (`run`, default a random one) carried in every ground truth: the world
+stops only on a disconnection report of its own run. A world that sees another world's
+ground truth on its domain before it starts ticking refuses to run (exit 1).
+
 Lockstep (default): tick k waits until every live robot answered tick k, or `step_timeout`
 passes (the missing answers count as lost messages). Real time: ticks at tick_rate Hz of wall
 time and applies the newest command of each robot, as a real radio would.
@@ -13,6 +17,7 @@ time and applies the newest command of each robot, as a real radio would.
 
 from __future__ import annotations
 
+import secrets
 import sys
 import time
 from dataclasses import dataclass, field
@@ -60,6 +65,7 @@ class WorldOptions:
     start_timeout: float = 120.0
     truth_every: int = 1
     markers_every: int = 30
+    run: str = ""
 
     def __post_init__(self) -> None:
         OPTIONS.validate(self)
@@ -92,8 +98,13 @@ OPTIONS = Schema(
         "markers_every": Limit(
             "markers every this many ticks (0: never)", "ticks", low=0, runtime=True
         ),
+        "run": Limit("token of the run in its ground truth (empty: a random one)"),
     },
 )
+
+
+class SecondWorld(RuntimeError):
+    """Another world publishes ground truth on this domain."""
 
 
 @dataclass
@@ -135,6 +146,7 @@ class WorldNode(Node):
         self.tick = 0
         self.stop_reason = ""
         self.lost_messages = 0
+        self.run_token = self.options.run or secrets.token_hex(6)
 
         self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
         self.truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH, topics.TRUTH)
@@ -162,6 +174,9 @@ class WorldNode(Node):
 
     def on_join(self, msg: Join) -> None:
         if msg.name in self.hosts:
+            self.get_logger().error(
+                f"join from {msg.name!r} ignored: a process of that name joined"
+            )
             return
         ids = np.asarray(msg.ids, dtype=np.int64)
         if ids.size == 0 or ids.max() >= self.scenario.robots:
@@ -232,6 +247,12 @@ class WorldNode(Node):
         self.accept(msg.tick, np.array([robot]), command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
+        if msg.run != self.run_token:
+            self.get_logger().warning(
+                f"disconnection report of run {msg.run!r} ignored (this is run {self.run_token})",
+                throttle_duration_sec=5.0,
+            )
+            return
         if not self.stop_reason:
             self.stop_reason = (
                 f"evaluator reported disconnection at tick {msg.tick}"
@@ -269,6 +290,7 @@ class WorldNode(Node):
             msg = GroundTruth()
             msg.header.stamp = when
             msg.tick, msg.time, msg.robots = truth.tick, truth.time, self.scenario.robots
+            msg.run = self.run_token
             msg.ids = wire.packed(truth.ids, np.uint32)
             msg.x = wire.packed(truth.positions[:, 0], np.float64)
             msg.y = wire.packed(truth.positions[:, 1], np.float64)
@@ -342,6 +364,7 @@ class WorldNode(Node):
         first ticks from them; a world that nobody evaluates starts after that, with a warning."""
         deadline = time.monotonic() + TRUTH_GRACE
         while self.truth.get_subscription_count() == 0 and rclpy.ok():
+            self.alone()
             if time.monotonic() > deadline:
                 self.get_logger().warning(
                     f"no subscriber of {topics.GROUND_TRUTH} after {TRUTH_GRACE:g} s: "
@@ -350,10 +373,19 @@ class WorldNode(Node):
                 return
             executor.spin_once(timeout_sec=0.1)
 
+    def alone(self) -> None:
+        """SecondWorld if another publisher of ground truth is in the graph."""
+        if self.count_publishers(topics.GROUND_TRUTH) > 1:
+            raise SecondWorld(
+                f"another world publishes {topics.GROUND_TRUTH} on this domain; refusing to run "
+                "(give each run its own ROS_DOMAIN_ID)"
+            )
+
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Wait for every robot to be hosted, then tick until the run ends."""
         deadline = time.monotonic() + self.options.start_timeout
         while len(self.owner) < self.scenario.robots and rclpy.ok():
+            self.alone()
             if time.monotonic() > deadline:
                 raise TimeoutError(
                     f"only {len(self.owner)} of {self.scenario.robots} robots "
@@ -361,12 +393,14 @@ class WorldNode(Node):
                 )
             executor.spin_once(timeout_sec=0.1)
         while not self.connected() and rclpy.ok():
+            self.alone()
             if time.monotonic() > deadline:
                 raise TimeoutError(
                     f"robot topics not matched within {self.options.start_timeout} s"
                 )
             executor.spin_once(timeout_sec=0.1)
         self.wait_for_listener(executor)
+        self.alone()
         for host in self.hosts.values():
             host.last_heard = time.monotonic()
         self.get_logger().info("all robots hosted; running")
@@ -416,21 +450,15 @@ def main(argv: list[str] | None = None, physics: type = DiscPhysics) -> int:
     node = ros_params.start_node("world", argv, lambda: WorldNode(physics))
     if node is None:
         return 2
-    executor = SingleThreadedExecutor()
-    code = 0
-    executor.add_node(node)
-    try:
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        node.get_logger().info(f"interrupted at tick {node.world.tick}")
-    except TimeoutError as error:
-        node.get_logger().error(str(error))
-        code = 1
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    with ros_params.spinning(node) as executor:
+        try:
+            node.run(executor)
+        except (TimeoutError, SecondWorld) as error:
+            node.get_logger().error(str(error))
+            return 1
+        except (KeyboardInterrupt, ExternalShutdownException):
+            node.get_logger().info(f"interrupted at tick {node.world.tick}")
+    return 0
 
 
 if __name__ == "__main__":
