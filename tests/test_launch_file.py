@@ -96,6 +96,7 @@ def test_the_documented_command_plans_swarm_launchs_processes(tmp_path):
     by_name = {n.name: n.arguments for n in plan.nodes}
     assert f"bag:={bag}" in by_name["recorder"]
     assert "first_id:=200" in by_name["robots_1"] and "count:=200" in by_name["robots_1"]
+    assert "__node:=robots_1" in by_name["robots_1"], "each robots process its own node name"
     assert f"result_path:={tmp_path / 'result.json'}" in by_name["evaluator"]
     assert all(
         n.arguments[:3] == ["--ros-args", "--params-file", str(plan.params)] for n in plan.nodes
