@@ -23,6 +23,9 @@ from swarm_world.medium import distinct_heard
 pytestmark = pytest.mark.timeout(300)
 
 FAST_TIMEOUTS = ("-p", "step_timeout:=0.5", "-p", "robot_timeout:=2.0")
+PATIENT = ("-p", "step_timeout:=10.0", "-p", "robot_timeout:=20.0")
+"""Lockstep timeouts no loaded 2-core machine reaches: no answer is lost, the run is the
+headless one (with the default 2 s a process starved while another starts loses answers)."""
 
 
 def small_run(
@@ -92,7 +95,7 @@ def test_killed_robot_process_fails_its_robots_and_the_run_ends(tmp_path, ros_do
 
 def test_restarted_evaluator_resumes_from_ground_truth(tmp_path, ros_domain_id):
     env = ros_env(ros_domain_id)
-    procs, result = small_run(tmp_path, env, timeouts=())
+    procs, result = small_run(tmp_path, env, timeouts=PATIENT)
     try:
         wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
         time.sleep(2.0)

@@ -25,6 +25,9 @@ pytestmark = pytest.mark.timeout(400)
 TRIAL = {"robots": 40, "leaders": 3, "max_time": 60.0}
 """A short run that disconnects before max_time (the headless engine's `headless(**TRIAL)`)."""
 TRIAL_ARGS = ("--robots", "40", "--leaders", "3", "--max-time", "60")
+PATIENT = ("--set", "step_timeout=10.0", "--set", "robot_timeout=20.0")
+"""Lockstep timeouts no loaded 2-core machine reaches: no answer is lost, the run is the
+headless one (with the default 2 s a process starved while another starts loses answers)."""
 FAST_TIMEOUTS = ("--set", "robot_timeout=2.0", "--set", "step_timeout=0.5")
 
 
@@ -107,7 +110,7 @@ def test_a_lost_robots_process_and_recorder_are_named_and_the_run_completes(
 
 
 def test_a_killed_evaluator_is_restarted_and_reports_the_same_tick(tmp_path, ros_domain_id):
-    run = Launch(tmp_path / "logs", ros_domain_id, *TRIAL_ARGS)
+    run = Launch(tmp_path / "logs", ros_domain_id, *TRIAL_ARGS, *PATIENT)
     try:
         run.wait_running()
         time.sleep(2.0)  # a few ticks evaluated before the kill
@@ -156,7 +159,7 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
     """A second swarm-launch, world or robots process of one name on a run's domain refuses;
     an evaluator of another run ignores it; the run ends as it would alone."""
     domain, other = ros_domain_id, module_domain(ros_domain_id, 41)
-    run = Launch(tmp_path / "a", domain, *TRIAL_ARGS)
+    run = Launch(tmp_path / "a", domain, *TRIAL_ARGS, *PATIENT)
     procs = []
     try:
         run.wait_running()
