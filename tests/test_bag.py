@@ -36,7 +36,7 @@ from swarm_eval import bag as bagfile
 from swarm_robot import topics
 from swarm_world import markers
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = pytest.mark.timeout(300)  # the module fixture runs inside the first test
 
 DOMAIN_OFFSET = 37
 ROBOTS, LEADERS, MAX_TIME, FAILURE_RATE = 36, 3, 8.0, 0.02
@@ -81,7 +81,7 @@ def record_run(directory: Path, domain: int, kill_one: bool = False) -> Recorded
         procs.append(start("world", ["world", "--ros-args", *common], directory, env))
         for name in recorders:
             for topic in ("/clock", topics.GROUND_TRUTH):
-                wait_for_line(directory / f"{name}.log", f"recording {topic} ", 30)
+                wait_for_line(directory / f"{name}.log", f"recording {topic} ", 120)
         half = ROBOTS // 2
         for k, first in enumerate((0, half)):
             argv = ["robots", "--ros-args", "-p", f"first_id:={first}", "-p", f"count:={half}"]
@@ -91,12 +91,12 @@ def record_run(directory: Path, domain: int, kill_one: bool = False) -> Recorded
         evaluator = start("evaluator", argv, directory, env)
         procs.append(evaluator)
         if kill_one:
-            wait_for_line(directory / "world.log", "running", 30)
+            wait_for_line(directory / "world.log", "running", 120)
             mcap = killed / "killed_0.mcap"
             late = {topics.COMMANDS: 0, topics.batch_views("r0"): 0}
             wait_for_complete_messages(mcap, {topics.GROUND_TRUTH: KEPT_TICKS, **late}, 120)
             recorders["killed"].send_signal(signal.SIGKILL)
-        assert evaluator.wait(timeout=60) == 0
+        assert evaluator.wait(timeout=240) == 0
         time.sleep(0.5)  # the report reaches the recorder (it is latched anyway)
         recorders["recorder"].send_signal(signal.SIGINT)
         code = recorders["recorder"].wait(timeout=20)

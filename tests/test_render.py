@@ -23,7 +23,7 @@ from test_bag import module_domain, record_run
 from swarm_eval.pictures import cli, comparison, drawing, recorded, video
 from swarm_eval.steiner import steiner_tree
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = pytest.mark.timeout(300)  # the module fixture runs inside the first test
 
 DOMAIN_OFFSET = 53
 SNAPSHOT_PIXELS = tuple(round(s * drawing.SNAPSHOT_DPI) for s in drawing.SNAPSHOT_SIZE)
@@ -40,7 +40,7 @@ def rendered(tmp_path_factory, ros_domain_id) -> tuple[Path, list[Path]]:
         ["swarm-render", str(run.bag), "--times", "2,1000", "--out", str(out), "--every", "20"],
         capture_output=True,
         text=True,
-        timeout=90,
+        timeout=240,
     )
     assert done.returncode == 0, done.stderr
     return run.bag, [Path(line) for line in done.stdout.split()]

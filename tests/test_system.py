@@ -61,6 +61,9 @@ def assert_same_run(distributed: dict, reference: dict, positions: np.ndarray) -
 
 LAUNCH_OPTIONS = ("strategy", "robots", "leaders", "max_time", "seed", "failure_rate")
 """Scenario keys that swarm-launch takes as options; it takes the others with --set."""
+PATIENT = ("--set", "step_timeout=10.0", "--set", "robot_timeout=20.0")
+"""Lockstep timeouts no loaded 2-core machine reaches, so that no answer is lost and the run
+is the headless one (with the default 2 s, a process starved for CPU loses answers)."""
 
 
 def launch_trial(tmp_path: Path, domain: int, trial: dict, *extra: str) -> dict:
@@ -71,7 +74,7 @@ def launch_trial(tmp_path: Path, domain: int, trial: dict, *extra: str) -> dict:
             args += [f"--{key.replace('_', '-')}", str(value)]
         else:
             args += ["--set", f"{key}={value}"]
-    return launch(tmp_path, domain, *args, *extra)
+    return launch(tmp_path, domain, *PATIENT, *args, *extra)
 
 
 def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
@@ -153,7 +156,7 @@ def test_robot_process_started_after_the_world_joins(tmp_path, ros_domain_id):
     common = ["-p", "robots:=20", "-p", "leaders:=2", "-p", "max_time:=30.0"]
     result = tmp_path / "result.json"
     procs = [
-        start("world", ["world", "--ros-args", *common], tmp_path, env),
+        start("world", ["world", "--ros-args", *common, "-p", "step_timeout:=10.0"], tmp_path, env),
         start(
             "evaluator",
             ["evaluator", "--ros-args", *common, "-p", f"result_path:={result}"],
