@@ -155,9 +155,28 @@ def test_bad_domain_ids_exit_2_in_one_line(value):
     assert all(d in launch.DOMAINS and d != 0 for d in launch.candidate_domains(None))
 
 
+def foreign_report(domain: int) -> launch.Monitor:
+    """A node on `domain` that has told the world there, once matched, that run 'other'
+    disconnected (latched, as an evaluator reports)."""
+    from swarm_msgs.msg import DisconnectionReport
+    from swarm_robot import topics
+
+    node = launch.Monitor(domain, robots=0)
+    report = node.node.create_publisher(
+        DisconnectionReport, topics.DISCONNECTION, topics.latched(1)
+    )
+    deadline = time.monotonic() + 60
+    while report.get_subscription_count() == 0 and time.monotonic() < deadline:
+        node.spin(0.1)
+    report.publish(DisconnectionReport(disconnected=True, run="other"))
+    node.spin(0.5)
+    return node
+
+
 def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
     """A second swarm-launch, world or robots process of one name on a run's domain refuses;
-    an evaluator of another run ignores it; the run ends as it would alone."""
+    an evaluator of another run ignores it, the world ignores a report of another run; the
+    run ends as it would alone."""
     domain, other = ros_domain_id, module_domain(ros_domain_id, 41)
     run = Launch(tmp_path / "a", domain, *TRIAL_ARGS, *PATIENT)
     procs = []
@@ -166,6 +185,7 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
         monitor = launch.free_domain([domain, other], robots=40)
         assert monitor is not None and monitor.domain == other
         monitor.close()
+        foreign = foreign_report(domain)
         second = subprocess.run(
             ["swarm-launch", "--domain-id", str(domain), "--log-dir", str(tmp_path / "b")],
             capture_output=True,
@@ -187,11 +207,13 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
         assert procs[0].wait(timeout=120) == 1
         assert procs[1].wait(timeout=120) == 1
         code, _, err = run.finish()
+        foreign.close()
     finally:
         run.kill()
         stop(procs)
     assert code == 0, err + run.logs()
     assert_headless(result_of(run))
+    assert "disconnection report of run 'other' ignored" in (run.log_dir / "world.log").read_text()
     world_log = (hand / "world.log").read_text()
     assert "another world publishes /swarm/ground_truth on this domain; refusing" in world_log
     robots_log = (hand / "robots.log").read_text()
