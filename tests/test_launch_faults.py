@@ -63,9 +63,16 @@ class Launch:
         return code, self.out.read_text(), self.err.read_text()
 
     def kill(self) -> None:
+        """The launcher and whatever it left running (nothing, unless a test failed)."""
+        children = self.children() if self.popen.poll() is None else []
         if self.popen.poll() is None:
             self.popen.kill()
             self.popen.wait()
+        for child in children:
+            try:
+                child.kill()
+            except psutil.NoSuchProcess:
+                pass
 
     def logs(self) -> str:
         logs = sorted(self.log_dir.glob("*.log"))
