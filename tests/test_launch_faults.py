@@ -245,3 +245,12 @@ def test_every_robots_process_has_its_own_node_name(tmp_path, ros_domain_id):
         run.kill()
     robots = sorted(n for n in names if n.startswith("robots"))
     assert robots == ["robots_0", "robots_1", "robots_2"], names
+
+
+def test_help_documents_the_exit_codes():
+    done = subprocess.run(["swarm-launch", "--help"], capture_output=True, text=True, timeout=60)
+    text = " ".join(done.stdout.split())
+    assert done.returncode == 0
+    for code in ("0 the run completed", "3 it completed (result written) but a process died"):
+        assert code in text
+    assert "130 / 143 stopped by Ctrl-C / SIGTERM" in text
