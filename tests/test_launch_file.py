@@ -126,7 +126,8 @@ def test_switches_repeated_values_and_domain(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "values", [{"strategy": "best"}, {"set": "no_such_key=1"}, {"robots": "many"}]
+    "values",
+    [{"strategy": "best"}, {"set": "no_such_key=1"}, {"robots": "many"}, {"domain_id": "300"}],
 )
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, values):
     with pytest.raises(ConfigError):
