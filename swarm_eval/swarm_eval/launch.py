@@ -31,6 +31,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 
 from swarm_eval import config
@@ -50,8 +51,6 @@ from swarm_world.world_node import OPTIONS as WORLD_OPTIONS
 from swarm_world.world_node import WorldOptions
 
 WORLDS = ("world", "ideal_world")
-
-
 DOMAINS = range(0, 102)
 """ROS_DOMAIN_IDs allowed: 0..101, the range the ROS 2 docs give as safe on Linux (higher ids
 reach the ephemeral ports)."""
@@ -80,15 +79,22 @@ def _dies_with(parent: int) -> Callable[[], None]:
     return preexec
 
 
+class Death(Enum):
+    """What the death of a process before the end means for the run."""
+
+    FATAL = "the run is lost"
+    LOST = "the run goes on without it"
+    RESTART = "it is started again"
+
+
 @dataclass
 class Process:
-    """One process of the run; `on_death` says what its death means: `fatal` (the run is
-    lost), `lost` (the run goes on; `note` says what it costs) or `restart`."""
+    """One process of the run; `note` says what losing it costs (Death.LOST)."""
 
     name: str
     argv: list[str]
     log: Path
-    on_death: str = "fatal"
+    on_death: Death = Death.FATAL
     note: str = ""
     popen: subprocess.Popen | None = None
     starts: int = 0
@@ -299,7 +305,7 @@ def plan(
     if args.bag:
         argv = ["recorder", *sim, "-p", f"bag:={args.bag}"]
         note = f"the bag is incomplete: swarm-bag-recover {args.bag} restores its complete chunks"
-        procs.append(Process("recorder", argv, log_dir / "recorder.log", "lost", note))
+        procs.append(Process("recorder", argv, log_dir / "recorder.log", Death.LOST, note))
     bounds = [round(k * robots / args.processes) for k in range(args.processes + 1)]
     for k in range(args.processes):
         first, count = bounds[k], bounds[k + 1] - bounds[k]
@@ -308,9 +314,10 @@ def plan(
             params = [f for key, v in own.items() for f in ("-p", f"{key}:={v}")]
             argv = ["robots", *sim, "-r", f"__node:=robots_{k}", *params]
             note = "the world fails its robots (process_lost) once it has been silent"
-            procs.append(Process(f"robots_{k}", argv, log_dir / f"robots_{k}.log", "lost", note))
+            log = log_dir / f"robots_{k}.log"
+            procs.append(Process(f"robots_{k}", argv, log, Death.LOST, note))
     argv = ["evaluator", *sim, "-p", f"result_path:={result}"]
-    procs.append(Process("evaluator", argv, log_dir / "evaluator.log", "restart"))
+    procs.append(Process("evaluator", argv, log_dir / "evaluator.log", Death.RESTART))
     return procs
 
 
@@ -451,13 +458,13 @@ def supervise(
                 world_done = time.monotonic()
                 continue
             say = f"swarm-launch: {proc.name} {exited(code)} before the end; see {proc.log}"
-            if proc.on_death == "restart" and proc.starts <= RESTARTS and world_done is None:
+            if proc.on_death is Death.RESTART and proc.starts <= RESTARTS and not world_done:
                 print(
                     f"{say}; restarting it (it resumes from the next ground truth)", file=sys.stderr
                 )
                 proc.start(env)
                 running.append(proc)
-            elif proc.on_death == "lost":
+            elif proc.on_death is Death.LOST:
                 print(f"{say}; the run goes on ({proc.note})", file=sys.stderr)
             else:
                 print(say, file=sys.stderr)
