@@ -132,7 +132,9 @@ def test_a_killed_evaluator_is_restarted_and_reports_the_same_tick(tmp_path, ros
 
 
 @pytest.mark.parametrize(
-    "sig, expected", [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGKILL, -9)]
+    "sig, expected",
+    [(signal.SIGINT, 130), (signal.SIGTERM, 143), (signal.SIGKILL, -9)],
+    ids=["SIGINT", "SIGTERM", "SIGKILL"],
 )
 def test_a_stopped_launcher_stops_every_process(tmp_path, ros_domain_id, sig, expected):
     run = Launch(tmp_path / "logs", ros_domain_id, "--robots", "20", "--max-time", "600")
