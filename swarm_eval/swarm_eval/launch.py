@@ -40,7 +40,7 @@ from swarm_eval.evaluator_node import OPTIONS as EVALUATOR_OPTIONS
 from swarm_eval.evaluator_node import EvaluatorOptions
 from swarm_eval.recorder_node import OPTIONS as RECORDER_OPTIONS
 from swarm_eval.recorder_node import RecorderOptions
-from swarm_robot import ros_params
+from swarm_robot import ros_params, topics
 from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
 from swarm_robot.robots_node import OPTIONS as ROBOTS_OPTIONS
 from swarm_robot.robots_node import RobotsOptions
@@ -58,7 +58,7 @@ DISCOVERY_WINDOW = 2.0
 """s the launcher listens on a domain for another swarm before it uses the domain."""
 TRIES = 5
 """Domains the launcher tries before it gives up choosing one."""
-SWARM_TOPICS = ("/swarm/ground_truth", "/swarm/join")
+SWARM_TOPICS = (topics.GROUND_TRUTH, topics.JOIN)
 """Topics whose presence shows that a swarm runs on a domain."""
 RESTARTS = 3
 """How often a dead evaluator is restarted."""
@@ -335,7 +335,6 @@ class Monitor:
         from rosgraph_msgs.msg import Clock
 
         from swarm_msgs.msg import FailureEvent
-        from swarm_robot import topics
 
         self.domain = domain
         self.context = Context()
@@ -515,7 +514,7 @@ def run(args: argparse.Namespace, shared: dict) -> int:
         for proc in procs:
             proc.start(env)
             if proc.name == "recorder":
-                monitor.wait_for_subscriber(proc, SWARM_TOPICS[0], 60.0)
+                monitor.wait_for_subscriber(proc, topics.GROUND_TRUTH, 60.0)
         code = supervise(procs, monitor, env)
     except Stopped as stop:
         print(f"swarm-launch: {stop}; stopping every process", file=sys.stderr)
