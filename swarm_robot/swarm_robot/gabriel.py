@@ -5,8 +5,7 @@ with diameter r n, i.e. for no w:  |q_w - q_n / 2| < |q_n| / 2  (r at the origin
 equivalently |q_w|^2 < q_w . q_n. A robot that could block r n is within range of r, so the
 test needs only r's own view. (w = n gives equality, so it never blocks itself.)
 
-The test is evaluated once per unordered pair {n, w} of one robot's links: the dot product
-q_w . q_n serves both directions, w blocking n and n blocking w.
+Each link is tested against all of its robot's links in one branch-free loop.
 """
 
 from __future__ import annotations
@@ -26,14 +25,15 @@ def gabriel_links(view: LocalView, nb: Neighbourhood) -> np.ndarray:
 def gabriel_kernel(
     start: np.ndarray, count: np.ndarray, x: np.ndarray, y: np.ndarray
 ) -> np.ndarray:
-    """(E,) bool: no other link of the same robot blocks the link (|q_w|^2 < q_w . q_n)."""
-    kept = np.ones(x.shape[0], np.bool_)
+    """(E,) bool: no other link of the same robot blocks the link (|q_w|^2 < q_w . q_n; for
+    w = n both sides are the same sum, so a link never blocks itself)."""
+    kept = np.empty(x.shape[0], np.bool_)
     square = x * x + y * y
     for r in range(start.shape[0]):
         first, last = start[r], start[r] + count[r]
         for n in range(first, last):
-            for w in range(first, n):
-                dot = x[n] * x[w] + y[n] * y[w]
-                kept[w] &= not square[n] < dot
-                kept[n] &= not square[w] < dot
+            blocked = 0
+            for w in range(first, last):  # no branch: the compiler vectorises it
+                blocked += square[w] < x[n] * x[w] + y[n] * y[w]
+            kept[n] = blocked == 0
     return kept

@@ -127,7 +127,7 @@ def _near(x: FloatArray, y: FloatArray, reach: float):
 
 
 @njit(cache=True)
-def _hits(
+def _blocked(
     dx: FloatArray,
     dy: FloatArray,
     first: int,
@@ -135,26 +135,26 @@ def _hits(
     e: int,
     length: float,
     robot_radius: float,
-) -> int:
-    """How many discs at offsets ``(dx, dy)[first:last]`` (m, from ``p_i``) cut the segment
-    from ``p_i`` to ``p_i + (dx, dy)[e]`` of ``length`` (m): the test of the module
-    docstring, the projection rounded as numpy's complex product ``w * (conj(u) / |u|)``."""
+) -> bool:
+    """Whether a disc at an offset ``(dx, dy)[first:last]`` (m, from ``p_i``) other than ``e``
+    cuts the segment from ``p_i`` to ``p_i + (dx, dy)[e]`` of ``length`` (m): the test of the
+    module docstring, the projection rounded as numpy's complex product ``w * (conj(u) / |u|)``."""
     scale = 1.0 / length
     cos, sin = dx[e] * scale, -dy[e] * scale
     radius2 = robot_radius * robot_radius
     count = 0
-    for f in range(first, last):
+    for f in range(first, last):  # no branch: the compiler vectorises it
         along = fma(dx[f], cos, -(dy[f] * sin))
         perp = fma(dx[f], sin, dy[f] * cos)
         along -= min(max(along, 0.0), length)
-        count += along * along + perp * perp < radius2
-    return count
+        count += (along * along + perp * perp < radius2) & (f != e)
+    return count > 0
 
 
 @njit(cache=True)
 def _links(x: FloatArray, y: FloatArray, radio_range: float, robot_radius: float):
     """``links`` for positions ``x``, ``y`` (n,): each link ``i < j`` is tested from ``i``
-    against all of ``i``'s candidates, less the hit of ``j`` itself."""
+    against all of ``i``'s other candidates."""
     start, other, dx, dy = _near(x, y, radio_range + 2.0 * robot_radius)
     n = len(x)
     visible = np.zeros(len(other), np.bool_)
@@ -168,8 +168,7 @@ def _links(x: FloatArray, y: FloatArray, radio_range: float, robot_radius: float
             length = _abs(dx[e], dy[e])
             if length >= radio_range:
                 continue
-            hits = _hits(dx, dy, first, last, e, length, robot_radius)
-            if hits == _hits(dx, dy, e, e + 1, e, length, robot_radius):
+            if not _blocked(dx, dy, first, last, e, length, robot_radius):
                 visible[e] = True
                 degree[i + 1] += 1
                 degree[j + 1] += 1
