@@ -109,6 +109,14 @@ def link_geometry(
 
 
 @kernel
+def full_turn(angle: np.ndarray) -> np.ndarray:
+    """`angle` (E,) rad in [-pi, pi], turned into [0, 2 pi] in place (+ 2 pi where negative)."""
+    for e in range(angle.shape[0]):
+        angle[e] += 2 * np.pi if angle[e] < 0 else 0.0
+    return angle
+
+
+@kernel
 def next_by_bearing(bearing: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
     """(E,) for each link, the robot's next link counter-clockwise (itself if alone).
 
@@ -184,8 +192,7 @@ class Neighbourhood:
     @cached_property
     def bearing(self) -> np.ndarray:
         """(E,) rad in [0, 2 pi], direction of each neighbour (atan2 mod 2 pi)."""
-        angle = np.arctan2(self.y, self.x)
-        return angle + np.where(angle < 0, 2 * np.pi, 0.0)
+        return full_turn(np.arctan2(self.y, self.x))
 
     @cached_property
     def _segments(self) -> tuple[np.ndarray, np.ndarray]:

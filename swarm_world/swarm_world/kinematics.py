@@ -21,6 +21,7 @@ speed and 1 +- 0.1 on rotation, uniform); the world turns it into a world-frame 
 """
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -43,6 +44,11 @@ class DriveLimits:
     drive_angle: float  # rad
     dt: float  # s per tick
 
+    @functools.cached_property
+    def values(self) -> tuple[float, ...]:
+        """The limits in field order, as ``_drive`` takes them."""
+        return tuple(getattr(self, field.name) for field in dataclasses.fields(self))
+
 
 def drive(
     speed: FloatArray, turn_rate: FloatArray, desired: FloatArray, limits: DriveLimits
@@ -62,7 +68,7 @@ def drive(
         np.asarray(turn_rate, np.float64),
         alpha,
         norm,
-        *dataclasses.astuple(limits),
+        *limits.values,
     )
 
 

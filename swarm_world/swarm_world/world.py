@@ -115,6 +115,7 @@ class World:
         self._turn = np.zeros(s.robots)  # motor state per global id, rad/s
         self._warned: set[int] = set()
         self._leader_start: FloatArray | None = None
+        self._leader_cache: tuple[int, FloatArray | None, FloatArray] = (-1, None, np.zeros(0))
         self.true_links: tuple[IntArray, IntArray] = (np.zeros(0, np.int64),) * 2
         self.neighbours = NeighbourTable(s.neighbour_timeout)
         self._read_physics()
@@ -140,7 +141,15 @@ class World:
             self._leader_start = self.positions[: self.scenario.leaders].copy()
 
     def _leader_velocity(self) -> FloatArray:
-        """(L, 2) scripted world-frame leader velocity, capped at leader_speed, m/s."""
+        """(L, 2) scripted world-frame leader velocity, capped at leader_speed, m/s; computed
+        once per tick and positions (``sense`` and ``step`` of a tick share it)."""
+        tick, positions, velocity = self._leader_cache
+        if tick != self.tick or positions is not self.positions:
+            velocity = self._trajectory_velocity()
+            self._leader_cache = (self.tick, self.positions, velocity)
+        return velocity.copy()
+
+    def _trajectory_velocity(self) -> FloatArray:
         assert self._leader_start is not None
         s = self.scenario
         k = self.tick - s.warmup_ticks
