@@ -12,13 +12,16 @@ per robot-step (us) and where a tick goes:
     other       the rest of Trial.step (storing the broadcasts)
 
 The stages are timed by wrapping the functions Trial.step calls, so Trial.step runs unchanged.
+With --kernels the compiled rules the controller calls from Python are timed the same way,
+each on its own (us per tick, ns per link; calls between kernels are compiled in, so a kernel's
+time includes its callees), after the warm-up has compiled or loaded them.
 The machine load (`os.getloadavg`) is printed with the results, and `cpu` is the share of the
 wall time the process had a processor (cpu st/s: steps per second of process time). On a shared
 machine compare ratios measured in one run, or the best of alternating runs, not numbers of
 different sessions.
 
 Run: .venv/bin/python bench/bench_engine.py [--robots 100 400 1600 10000] [--strategy stretch]
-[--profile]
+[--profile] [--kernels]
 """
 
 from __future__ import annotations
@@ -30,12 +33,27 @@ import pstats
 import time
 from collections import defaultdict
 from collections.abc import Callable
-from types import SimpleNamespace
+from types import ModuleType, SimpleNamespace
+
+from numba.core.registry import CPUDispatcher
 
 from swarm_eval import engine
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_robot import controller
+from swarm_robot import (
+    boundary,
+    controller,
+    critical,
+    demand,
+    density,
+    flocking,
+    gabriel,
+    leader,
+    local_view,
+    neighbourhood,
+    tension,
+    thickness,
+)
 from swarm_robot.params import STRATEGIES
 
 STAGES = ("sense", "evaluation", "view", "controller", "world")
@@ -74,9 +92,28 @@ def instrument(trial: Trial, clock: Clock) -> None:
     engine.controller = SimpleNamespace(step=clock.wrap("controller", controller.step))
 
 
-def restore() -> None:
-    """Undo the module-level wrapping of `instrument`."""
+RULES = (boundary, controller, critical, demand, density, flocking, gabriel, leader, local_view)
+RULES += (neighbourhood, tension, thickness)
+
+
+def instrument_kernels(clock: Clock) -> list[tuple[ModuleType, str, CPUDispatcher]]:
+    """Wrap every kernel of the rule modules as a module attribute (what their Python code
+    calls), timed under "module.kernel"; the (module, name, kernel) to put back."""
+    wrapped = []
+    for module in RULES:
+        for name, value in vars(module).items():
+            if isinstance(value, CPUDispatcher) and value.__module__ == module.__name__:
+                short = f"{module.__name__.rsplit('.', 1)[-1]}.{name}"
+                setattr(module, name, clock.wrap(short, value))
+                wrapped.append((module, name, value))
+    return wrapped
+
+
+def restore(kernels: list[tuple[ModuleType, str, CPUDispatcher]]) -> None:
+    """Undo the module-level wrapping of `instrument` and `instrument_kernels`."""
     engine.controller = controller
+    for module, name, value in kernels:
+        setattr(module, name, value)
 
 
 def make_trial(strategy: str, robots: int, warmup: int, ticks: int) -> Trial:
@@ -94,14 +131,20 @@ def run_ticks(trial: Trial, ticks: int) -> int:
     return ticks
 
 
-def measure(strategy: str, robots: int, warmup: int, ticks: int, profile: bool) -> dict[str, float]:
-    """Steps/s, us per robot-step and the per-stage share of one size."""
+def measure(
+    strategy: str, robots: int, warmup: int, ticks: int, profile: bool, split: bool
+) -> dict[str, float]:
+    """Steps/s, us per robot-step and the per-stage share of one size (`split`: and the time
+    of each kernel, printed)."""
     trial = make_trial(strategy, robots, warmup, ticks)
     clock = Clock()
     instrument(trial, clock)
+    kernels: list[tuple[ModuleType, str, CPUDispatcher]] = []
     try:
         if run_ticks(trial, warmup) < warmup:
             raise RuntimeError(f"N={robots}: the swarm disconnected during warm-up")
+        if split:
+            kernels = instrument_kernels(clock)
         alive = len(trial.world.ids)
         profiler = cProfile.Profile() if profile else None
         clock.on = True
@@ -113,7 +156,7 @@ def measure(strategy: str, robots: int, warmup: int, ticks: int, profile: bool) 
             profiler.disable()
         wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     finally:
-        restore()
+        restore(kernels)
     if done < ticks:
         print(f"N={robots}: disconnected after {done} timed ticks")
     row = {
@@ -130,7 +173,18 @@ def measure(strategy: str, robots: int, warmup: int, ticks: int, profile: bool) 
     if profiler:
         print(f"--- cProfile, N={robots}, {done} ticks (tottime)")
         pstats.Stats(profiler).sort_stats("tottime").print_stats(25)
+    if split:
+        print_kernels(clock, robots, done, len(trial.world.true_links[0]))
     return row
+
+
+def print_kernels(clock: Clock, robots: int, ticks: int, links: int) -> None:
+    """The kernels' time per tick and per link, largest first."""
+    print(f"--- kernels, N={robots}, {ticks} ticks, {links} links (us/tick, ns/link)")
+    timed = [(name, total) for name, total in clock.total.items() if name not in STAGES]
+    for name, total in sorted(timed, key=lambda item: -item[1]):
+        per_tick = total / max(ticks, 1)
+        print(f"  {name:32s} {per_tick * 1e6:9.1f} {per_tick / max(links, 1) * 1e9:7.1f}")
 
 
 def main() -> None:
@@ -139,10 +193,14 @@ def main() -> None:
     parser.add_argument("--warmup", type=int, default=300, help="untimed ticks first")
     parser.add_argument("--ticks", type=int, default=300, help="timed ticks")
     parser.add_argument("--profile", action="store_true", help="print the top cProfile entries")
+    parser.add_argument("--kernels", action="store_true", help="print each kernel's time")
     parser.add_argument("--strategy", choices=STRATEGIES, default="all")
     args = parser.parse_args()
     load = os.getloadavg()
-    rows = [measure(args.strategy, n, args.warmup, args.ticks, args.profile) for n in args.robots]
+    rows = [
+        measure(args.strategy, n, args.warmup, args.ticks, args.profile, args.kernels)
+        for n in args.robots
+    ]
     print(f"strategy {args.strategy}")
     print(f"load average before: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     header = f"{'N':>5} {'links/r':>7} {'steps/s':>8} {'us/r-step':>9} {'cpu st/s':>8} {'cpu':>5}"
