@@ -82,7 +82,9 @@ ids = np.arange(view.robots)
 heard_ids, heard_row, heard = distinct_heard(view)
 _, batch = wire.view_from_msg(wire.view_to_msg(ids, view, heard_ids, heard_row, heard), view.own)
 one = select(view, np.array([3]))
-single = wire.single_view_from_msg(wire.single_view_to_msg(3, one), one.own)
+msgs = [wire.LocalViewMsg()]
+wire.robot_views_to_msgs(np.array([3]), one, msgs)
+single = wire.robot_views_from_msgs(msgs, one.own)
 for v in (view, batch, single):
     controller.step(v, ControllerParams.preset("stretch"))
 modules = (boundary, controller, critical, demand, density, flocking, gabriel, leader,

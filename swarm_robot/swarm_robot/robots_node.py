@@ -17,17 +17,21 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch, RobotCommand
+from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch
 from swarm_robot import controller, ros_params, topics, wire
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
 from swarm_robot.params import STRATEGIES, ControllerParams
+from swarm_robot.per_robot import PendingViews, RobotNode
 from swarm_robot.schema import Limit, Relation, Schema
 
 MODES = ("batch", "per_robot")
+IDLE = 0.002
+"""s without a new view after which a robots process decides the views it has (per_robot)."""
 
 
 @dataclass(frozen=True)
@@ -131,6 +135,18 @@ class RobotsNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         self.join.publish(msg)
 
+    def pending_views(self) -> PendingViews | None:
+        """In per_robot mode, where the robot nodes' views wait to be decided together."""
+        if self.mode != "per_robot":
+            return None
+        robots = self.robots
+        return PendingViews(
+            robots.ids.size,
+            lambda ids: robots.memory.take(robots.rows(ids)),
+            robots.decide,
+            self.heard_world,
+        )
+
     def heard_world(self) -> None:
         self.last_heard = time.monotonic()
 
@@ -159,53 +175,24 @@ class RobotsNode(Node):
         )
 
 
-class RobotNode(Node):
-    """One robot in per-robot mode: /robot_<id>/local_view in, /robot_<id>/command out."""
-
-    def __init__(self, robot: int, robots: Robots, host: RobotsNode) -> None:
-        super().__init__(f"robot_{robot}")
-        self.robot = robot
-        self.robots = robots
-        self.host = host
-        self.command = self.create_publisher(
-            RobotCommand, topics.robot_command(robot), topics.STREAM
-        )
-        self.create_subscription(
-            wire.LocalViewMsg, topics.robot_views(robot), self.on_view, topics.STREAM
-        )
-
-    def on_view(self, msg: wire.LocalViewMsg) -> None:
-        self.host.heard_world()
-        ids = np.array([self.robot])
-        try:
-            view = wire.single_view_from_msg(msg, self.robots.memory.take(self.robots.rows(ids)))
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed LocalView dropped: {error}", throttle_duration_sec=5.0
-            )
-            return
-        decision = self.robots.decide(ids, view)
-        self.command.publish(
-            wire.single_command_to_msg(
-                msg.tick, self.robot, decision.command, decision.broadcast, msg.header.stamp
-            )
-        )
-
-
 def main(argv: list[str] | None = None) -> int:
     host = ros_params.start_node("robots", argv, RobotsNode)
     if host is None:
         return 2
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     nodes: list[Node] = [host]
-    if host.mode == "per_robot":
-        nodes += [RobotNode(int(robot), host.robots, host) for robot in host.robots.ids.tolist()]
+    pending = host.pending_views()
+    if pending is not None:
+        nodes += [RobotNode(int(robot), pending) for robot in host.robots.ids.tolist()]
     for node in nodes:
         executor.add_node(node)
     code = 0
     try:
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
+            received = pending.received if pending else 0
+            executor.spin_once(timeout_sec=IDLE if pending and pending.views else 0.5)
+            if pending and pending.received == received:
+                pending.flush()
             if host.world_silent():
                 host.get_logger().info(
                     f"{host.process}: world silent for {host.options.silence_timeout} s; exiting"

@@ -8,13 +8,12 @@ here. Malformed messages raise `WireError`; callers drop them and count.
 from __future__ import annotations
 
 import array
+import math
 from dataclasses import fields
+from itertools import chain
 
 import numpy as np
 
-from swarm_msgs.msg import (
-    Broadcast as BroadcastMsg,
-)
 from swarm_msgs.msg import (
     BroadcastBatch,
     CommandBatch,
@@ -94,32 +93,6 @@ def broadcast_from_msg(msg: BroadcastBatch) -> tuple[np.ndarray, Broadcast]:
     return ids, Broadcast(**columns)
 
 
-def broadcast_to_single(robot_id: int, b: Broadcast) -> BroadcastMsg:
-    """One robot's broadcast (a 1-row Broadcast) as a Broadcast message."""
-    msg = BroadcastMsg()
-    msg.id = int(robot_id)
-    for name, dtype in FIELD_DTYPES.items():
-        value = getattr(b, name)[0]
-        if row_shape(name, b.leaders) == ():
-            setattr(msg, name, value.item())
-        else:
-            setattr(msg, name, packed(value, dtype))
-    return msg
-
-
-def broadcast_from_single(msg: BroadcastMsg, leaders: int) -> Broadcast:
-    """A Broadcast message as a 1-row Broadcast; WireError if an array is off."""
-    columns = {}
-    for name, dtype in FIELD_DTYPES.items():
-        shape = (1, *row_shape(name, leaders))
-        value = getattr(msg, name)
-        if shape == (1,):
-            columns[name] = np.array([value], dtype=dtype)
-        else:
-            columns[name] = unpacked(value, dtype, int(np.prod(shape)), name).reshape(shape)
-    return Broadcast(**columns)
-
-
 def view_to_msg(
     ids: np.ndarray,
     view: LocalView,
@@ -184,51 +157,6 @@ def view_from_msg(msg: LocalViewBatch, own: Broadcast) -> tuple[np.ndarray, Loca
     return ids, view
 
 
-def single_view_to_msg(robot_id: int, view: LocalView, stamp: object = None) -> LocalViewMsg:
-    """A 1-robot view (all links heard by robot 0) as a LocalView message."""
-    msg = LocalViewMsg()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.tick = int(view.tick)
-    msg.id = int(robot_id)
-    msg.odometry.linear.x, msg.odometry.linear.y = (float(v) for v in view.velocity[0])
-    msg.odometry.angular.z = float(view.omega[0])
-    msg.leader = int(view.leader[0])
-    msg.leader_command.x, msg.leader_command.y = (float(v) for v in view.leader_command[0])
-    msg.neighbour_ids = packed(view.neighbour_id, np.uint32)
-    msg.rel_x = packed(view.rel_pos[:, 0], np.float64)
-    msg.rel_y = packed(view.rel_pos[:, 1], np.float64)
-    msg.rel_heading = packed(view.rel_heading, np.float64)
-    broadcast_to_msg(view.neighbour_id, view.heard, msg.heard)
-    return msg
-
-
-def single_view_from_msg(msg: LocalViewMsg, own: Broadcast) -> LocalView:
-    """A LocalView message as a 1-robot LocalView."""
-    e = len(msg.neighbour_ids)
-    _, heard = broadcast_from_msg(msg.heard)
-    if len(heard) != e:
-        raise WireError(f"heard: {len(heard)} rows for {e} neighbours")
-    return LocalView(
-        velocity=np.array([[msg.odometry.linear.x, msg.odometry.linear.y]]),
-        omega=np.array([msg.odometry.angular.z]),
-        leader=np.array([msg.leader]),
-        leader_command=np.array([[msg.leader_command.x, msg.leader_command.y]]),
-        own=own,
-        edge_robot=np.zeros(e, np.int64),
-        neighbour_id=np.asarray(msg.neighbour_ids, dtype=np.int64),
-        rel_pos=np.column_stack(
-            (
-                unpacked(msg.rel_x, np.float64, e, "rel_x"),
-                unpacked(msg.rel_y, np.float64, e, "rel_y"),
-            )
-        ),
-        rel_heading=unpacked(msg.rel_heading, np.float64, e, "rel_heading"),
-        heard=heard,
-        tick=int(msg.tick),
-    )
-
-
 def commands_to_msg(
     tick: int, ids: np.ndarray, command: np.ndarray, b: Broadcast, stamp: object = None
 ) -> CommandBatch:
@@ -253,21 +181,156 @@ def commands_from_msg(msg: CommandBatch) -> tuple[np.ndarray, np.ndarray, Broadc
     return ids, command, b
 
 
-def single_command_to_msg(
-    tick: int, robot_id: int, command: np.ndarray, b: Broadcast, stamp: object = None
-) -> RobotCommand:
-    """One robot's decision (command (1, 2), 1-row Broadcast) as a RobotCommand."""
-    msg = RobotCommand()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.tick = int(tick)
-    msg.id = int(robot_id)
-    msg.cmd_vel.linear.x, msg.cmd_vel.linear.y = (float(v) for v in command[0])
-    msg.broadcast = broadcast_to_single(robot_id, b)
-    return msg
+def _joined(arrays: object, dtype: type) -> np.ndarray:
+    """The arrays (array.array fields of several messages) one after the other, writable."""
+    return np.frombuffer(bytearray(b"".join(arrays)), dtype=dtype)
 
 
-def single_command_from_msg(msg: RobotCommand, leaders: int) -> tuple[int, np.ndarray, Broadcast]:
-    """(id, command (1, 2), 1-row Broadcast) from a RobotCommand."""
-    command = np.array([[msg.cmd_vel.linear.x, msg.cmd_vel.linear.y]])
-    return int(msg.id), command, broadcast_from_single(msg.broadcast, leaders)
+def _row_size(name: str, leaders: int) -> int:
+    return math.prod(row_shape(name, leaders))
+
+
+def _check_broadcasts(msg: BroadcastBatch, n: int, leaders: int) -> None:
+    """WireError unless `msg` holds n rows of broadcasts for `leaders` leaders."""
+    if msg.leaders != leaders:
+        raise WireError(f"heard: broadcasts for {msg.leaders} leaders, expected {leaders}")
+    if len(msg.id) != n:
+        raise WireError(f"heard: {len(msg.id)} rows for {n} neighbours")
+    for name in FIELD_DTYPES:
+        if len(getattr(msg, name)) != n * _row_size(name, leaders):
+            raise WireError(f"heard.{name}: {len(getattr(msg, name))} values for {n} rows")
+
+
+def check_robot_view(msg: LocalViewMsg, leaders: int) -> None:
+    """WireError unless the LocalView message's arrays agree with its neighbour count and
+    its broadcasts are for `leaders` leaders."""
+    e = len(msg.neighbour_ids)
+    for name in ("rel_x", "rel_y", "rel_heading"):
+        if len(getattr(msg, name)) != e:
+            raise WireError(f"{name}: {len(getattr(msg, name))} values for {e} neighbours")
+    _check_broadcasts(msg.heard, e, leaders)
+
+
+def robot_views_from_msgs(msgs: list[LocalViewMsg], own: Broadcast) -> LocalView:
+    """The LocalView messages of one tick (each passed `check_robot_view`) as one batch of
+    views, robot k's from msgs[k]; `own` (len(msgs) rows) are their last broadcasts."""
+    counts = np.array([len(m.neighbour_ids) for m in msgs], np.int64)
+    links = int(counts.sum())
+    heard = [m.heard for m in msgs]
+    columns = {}
+    for name, dtype in FIELD_DTYPES.items():
+        shape = (links, *row_shape(name, own.leaders))
+        if dtype.kind == "b":
+            values = chain.from_iterable(getattr(h, name) for h in heard)
+            columns[name] = np.fromiter(values, bool, links)
+        else:
+            columns[name] = _joined((getattr(h, name) for h in heard), dtype).reshape(shape)
+    return LocalView(
+        velocity=np.array([(m.odometry.linear.x, m.odometry.linear.y) for m in msgs]),
+        omega=np.array([m.odometry.angular.z for m in msgs]),
+        leader=np.array([m.leader for m in msgs], np.int64),
+        leader_command=np.array([(m.leader_command.x, m.leader_command.y) for m in msgs]),
+        own=own,
+        edge_robot=np.repeat(np.arange(len(msgs)), counts),
+        neighbour_id=_joined((m.neighbour_ids for m in msgs), np.uint32).astype(np.int64),
+        rel_pos=np.column_stack(
+            (
+                _joined((m.rel_x for m in msgs), np.float64),
+                _joined((m.rel_y for m in msgs), np.float64),
+            )
+        ),
+        rel_heading=_joined((m.rel_heading for m in msgs), np.float64),
+        heard=Broadcast(**columns),
+        tick=int(msgs[0].tick),
+    )
+
+
+def robot_views_to_msgs(
+    ids: np.ndarray, view: LocalView, msgs: list[LocalViewMsg], stamp: object = None
+) -> None:
+    """Fill msgs[k] (reused from tick to tick) with the view of robot ids[k], row k of
+    `view`, whose links are ascending by robot."""
+    starts = np.searchsorted(view.edge_robot, np.arange(view.robots + 1)).tolist()
+    heard = {name: getattr(view.heard, name) for name in FIELD_DTYPES}
+    links = {
+        "neighbour_ids": np.ascontiguousarray(view.neighbour_id, np.uint32),
+        "rel_x": np.ascontiguousarray(view.rel_pos[:, 0]),
+        "rel_y": np.ascontiguousarray(view.rel_pos[:, 1]),
+        "rel_heading": np.ascontiguousarray(view.rel_heading, np.float64),
+    }
+    velocity, omega = view.velocity.tolist(), view.omega.tolist()
+    leader, leader_command = view.leader.tolist(), view.leader_command.tolist()
+    for k, (robot, msg) in enumerate(zip(ids.tolist(), msgs, strict=True)):
+        a, b = starts[k], starts[k + 1]
+        if stamp is not None:
+            msg.header.stamp = stamp
+        msg.tick, msg.id, msg.leader = int(view.tick), robot, leader[k]
+        msg.odometry.linear.x, msg.odometry.linear.y = velocity[k]
+        msg.odometry.angular.z = omega[k]
+        msg.leader_command.x, msg.leader_command.y = leader_command[k]
+        for name, values in links.items():
+            setattr(msg, name, packed(values[a:b], values.dtype))
+        out = msg.heard
+        out.leaders = view.own.leaders
+        out.id = msg.neighbour_ids
+        for name, values in heard.items():
+            setattr(out, name, packed(values[a:b], FIELD_DTYPES[name]))
+
+
+def check_robot_command(msg: RobotCommand, leaders: int) -> None:
+    """WireError unless the RobotCommand's broadcast has the rows of `leaders` leaders."""
+    for name in ("leader_hops", "leader_velocity", "leader_direction", "help"):
+        size = len(getattr(msg.broadcast, name))
+        if size != _row_size(name, leaders):
+            raise WireError(f"broadcast.{name}: {size} values for {leaders} leaders")
+
+
+def robot_commands_to_msgs(
+    tick: int,
+    ids: np.ndarray,
+    command: np.ndarray,
+    b: Broadcast,
+    msgs: list[RobotCommand],
+    stamp: object = None,
+) -> None:
+    """Fill msgs[k] (reused from tick to tick) with the decision of robot ids[k] for `tick`:
+    command[k] (m/s, body frame) and row k of `b`."""
+    columns = {}
+    for name in FIELD_DTYPES:
+        value = getattr(b, name)
+        shape = row_shape(name, b.leaders)
+        columns[name] = value.tolist() if shape == () else value.reshape(len(b), -1)
+    moves = command.tolist()
+    for k, (robot, msg) in enumerate(zip(ids.tolist(), msgs, strict=True)):
+        if stamp is not None:
+            msg.header.stamp = stamp
+        msg.tick, msg.id = int(tick), robot
+        msg.cmd_vel.linear.x, msg.cmd_vel.linear.y = moves[k]
+        out = msg.broadcast
+        out.id = robot
+        for name, column in columns.items():
+            value = column[k]
+            if isinstance(column, np.ndarray) and name not in ("velocity", "command"):
+                value = packed(value, FIELD_DTYPES[name])
+            setattr(out, name, value)
+
+
+def robot_commands_from_msgs(
+    msgs: list[RobotCommand], leaders: int
+) -> tuple[np.ndarray, np.ndarray, Broadcast]:
+    """(ids (n,), command (n, 2) m/s body frame, Broadcast) from RobotCommand messages that
+    passed `check_robot_command`."""
+    n = len(msgs)
+    said = [m.broadcast for m in msgs]
+    columns = {}
+    for name, dtype in FIELD_DTYPES.items():
+        shape = (n, *row_shape(name, leaders))
+        if name in ("velocity", "command"):
+            columns[name] = np.array([getattr(s, name) for s in said], dtype).reshape(shape)
+        elif len(shape) == 1:
+            columns[name] = np.array([getattr(s, name) for s in said], dtype)
+        else:
+            columns[name] = _joined((getattr(s, name) for s in said), dtype).reshape(shape)
+    ids = np.array([m.id for m in msgs], np.int64)
+    command = np.array([(m.cmd_vel.linear.x, m.cmd_vel.linear.y) for m in msgs]).reshape(n, 2)
+    return ids, command, Broadcast(**columns)

@@ -104,6 +104,7 @@ class Host:
     ids: np.ndarray
     per_robot: bool
     publishers: dict[int, Publisher] = field(default_factory=dict)
+    views: dict[int, wire.LocalViewMsg] = field(default_factory=dict)
     last_heard: float = field(default_factory=time.monotonic)
     lost: bool = False
 
@@ -135,6 +136,9 @@ class WorldNode(Node):
         self.tick = 0
         self.stop_reason = ""
         self.lost_messages = 0
+        self.late_ticks = 0
+        self.received = 0
+        self.robot_answers: dict[int, RobotCommand] = {}
 
         self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
         self.truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH, topics.TRUTH)
@@ -179,6 +183,7 @@ class WorldNode(Node):
                 host.publishers[robot] = self.create_publisher(
                     wire.LocalViewMsg, topics.robot_views(robot), topics.STREAM
                 )
+                host.views[robot] = wire.LocalViewMsg()
                 self.create_subscription(
                     RobotCommand, topics.robot_command(robot), self.on_robot_command, topics.STREAM
                 )
@@ -212,6 +217,7 @@ class WorldNode(Node):
             self.owner[int(ids[0])].last_heard = time.monotonic()
 
     def on_commands(self, msg: CommandBatch) -> None:
+        self.received += 1
         try:
             ids, command, said = wire.commands_from_msg(msg)
         except wire.WireError as error:
@@ -222,14 +228,29 @@ class WorldNode(Node):
         self.accept(msg.tick, ids, command, said)
 
     def on_robot_command(self, msg: RobotCommand) -> None:
+        """Keep a robot's answer (the newest) until the tick's answers are accepted at once."""
+        self.received += 1
         try:
-            robot, command, said = wire.single_command_from_msg(msg, self.scenario.leaders)
+            wire.check_robot_command(msg, self.scenario.leaders)
         except wire.WireError as error:
             self.get_logger().warning(
                 f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
             )
             return
-        self.accept(msg.tick, np.array([robot]), command, said)
+        host = self.owner.get(msg.id)
+        if host is None or (self.mode == "lockstep" and msg.tick != self.tick):
+            return
+        self.robot_answers[msg.id] = msg
+        self.answered[msg.id] = True
+        host.last_heard = time.monotonic()
+
+    def accept_robot_answers(self) -> None:
+        if self.robot_answers:
+            ids, command, said = wire.robot_commands_from_msgs(
+                list(self.robot_answers.values()), self.scenario.leaders
+            )
+            self.robot_answers.clear()
+            self.accept(self.tick, ids, command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
         if not self.stop_reason:
@@ -252,9 +273,11 @@ class WorldNode(Node):
                 continue
             part = select(view, rows)
             if host.per_robot:
-                for k, robot in enumerate(ids[rows].tolist()):
-                    single = select(part, np.array([k]))
-                    host.publishers[robot].publish(wire.single_view_to_msg(robot, single, when))
+                robots = ids[rows].tolist()
+                msgs = [host.views[robot] for robot in robots]
+                wire.robot_views_to_msgs(ids[rows], part, msgs, when)
+                for robot, msg in zip(robots, msgs, strict=True):
+                    host.publishers[robot].publish(msg)
             else:
                 senders, heard_row, heard = distinct_heard(part)
                 host.publishers[-1].publish(
@@ -302,6 +325,15 @@ class WorldNode(Node):
             if self.mode == "lockstep" and self.answered[live].all():
                 return
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
+        self.drain(executor)
+
+    def drain(self, executor: SingleThreadedExecutor) -> None:
+        """Take the answers already waiting, even when the tick's time is up: a real-time
+        world behind its schedule must still hear its robots (or it loses them all)."""
+        received = -1
+        while received != self.received and not self.stop_reason and rclpy.ok():
+            received = self.received
+            executor.spin_once(timeout_sec=0.0)
 
     def drop_silent_hosts(self) -> None:
         """Robots of a process silent for robot_timeout fail (leaders keep being dragged)."""
@@ -376,13 +408,17 @@ class WorldNode(Node):
         while rclpy.ok() and not self.stop_reason:
             self.step_once(executor, period, next_tick)
             next_tick += period
+            if self.mode == "realtime" and time.monotonic() > next_tick:
+                self.late_ticks += 1
+                next_tick = time.monotonic()
             if self.world.tick > limit:
                 self.stop_reason = f"max_time {self.scenario.max_time} s reached"
             elif len(self.world.ids) == 0:
                 self.stop_reason = "no robot left"
         self.get_logger().info(
             f"stopped at tick {self.world.tick} (t = {self.world.time:.2f} s): {self.stop_reason}; "
-            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost"
+            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost, "
+            f"{self.late_ticks} ticks late"
         )
 
     def step_once(self, executor: SingleThreadedExecutor, period: float, next_tick: float) -> None:
@@ -403,6 +439,7 @@ class WorldNode(Node):
         self.wait_for_answers(executor, live, deadline)
         if self.stop_reason:
             return
+        self.accept_robot_answers()
         missing = live[~self.answered[live]]
         if self.mode == "lockstep" and missing.size:
             self.lost_messages += missing.size

@@ -1,0 +1,108 @@
+"""Per-robot mode: one rclpy node per robot, and the batch in which their rules run.
+
+Each `RobotNode` has its own topics, /robot_<id>/local_view in and /robot_<id>/command out.
+Its view joins the process's `PendingViews`, which decides the views of one tick in one call
+of the batched rules as soon as every robot that had a view last tick has one again (or the
+executor found nothing more to deliver, `flush`). The rules are row-independent
+(tests/test_batching.py), so every robot still decides on its own view alone, bit for bit as
+if it had decided by itself, while the per-tick cost is that of one batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from swarm_msgs.msg import RobotCommand
+from swarm_robot import controller, topics, wire
+from swarm_robot.local_view import Broadcast, LocalView
+
+Decide = Callable[[np.ndarray, LocalView], controller.Decision]
+"""Decide(ids, view): the decision of robots `ids` on their views, remembering what they say."""
+
+
+class RobotNode(Node):
+    """One robot: /robot_<id>/local_view in, /robot_<id>/command out.
+
+    The node keeps no parameter services and no /clock subscription (it takes its stamps from
+    the views): with hundreds of nodes in a process these would outnumber the robot's own
+    topics and their traffic."""
+
+    def __init__(self, robot: int, pending: PendingViews) -> None:
+        super().__init__(
+            f"robot_{robot}",
+            start_parameter_services=False,
+            parameter_overrides=[Parameter("use_sim_time", value=False)],
+        )
+        self.robot = robot
+        self.answer = RobotCommand()
+        self.command = self.create_publisher(
+            RobotCommand, topics.robot_command(robot), topics.STREAM
+        )
+        self.create_subscription(
+            wire.LocalViewMsg, topics.robot_views(robot), self.on_view, topics.STREAM
+        )
+        self.pending = pending
+
+    def on_view(self, msg: wire.LocalViewMsg) -> None:
+        try:
+            wire.check_robot_view(msg, self.pending.leaders)
+        except wire.WireError as error:
+            self.get_logger().warning(
+                f"malformed LocalView dropped: {error}", throttle_duration_sec=5.0
+            )
+            return
+        self.pending.add(self, msg)
+
+
+class PendingViews:
+    """The views that arrived for one tick, decided together (see the module docstring)."""
+
+    def __init__(
+        self,
+        robots: int,
+        memory: Callable[[np.ndarray], Broadcast],
+        decide: Decide,
+        heard: Callable[[], None],
+    ) -> None:
+        self.memory, self.decide, self.heard = memory, decide, heard
+        self.leaders = memory(np.zeros(0, np.int64)).leaders
+        self.views: dict[int, tuple[RobotNode, wire.LocalViewMsg]] = {}
+        self.tick = -1
+        self.expected = robots
+        self.this_tick = 0
+        self.received = 0
+
+    def add(self, node: RobotNode, msg: wire.LocalViewMsg) -> None:
+        self.heard()
+        self.received += 1
+        if msg.tick != self.tick:
+            self.flush()
+            if self.this_tick:
+                self.expected = self.this_tick
+            self.tick, self.this_tick = msg.tick, 0
+        if node.robot in self.views:
+            self.flush()
+        self.views[node.robot] = (node, msg)
+        self.this_tick += 1
+        if len(self.views) >= self.expected:
+            self.flush()
+
+    def flush(self) -> None:
+        """Decide the pending views now and publish each robot's command on its own topic."""
+        if not self.views:
+            return
+        ids = np.array(sorted(self.views), np.int64)
+        nodes, msgs = zip(*(self.views[robot] for robot in ids.tolist()), strict=True)
+        self.views.clear()
+        view = wire.robot_views_from_msgs(list(msgs), self.memory(ids))
+        decision = self.decide(ids, view)
+        answers = [node.answer for node in nodes]
+        wire.robot_commands_to_msgs(
+            view.tick, ids, decision.command, decision.broadcast, answers, msgs[0].header.stamp
+        )
+        for node in nodes:
+            node.command.publish(node.answer)
