@@ -68,7 +68,7 @@ import numpy as np
 from numba.core.registry import CPUDispatcher
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_robot import boundary, controller, critical, demand, density, flocking, gabriel
+from swarm_robot import boundary, cdr, controller, critical, demand, density, flocking, gabriel
 from swarm_robot import leader, local_view, neighbourhood, smoothing, tension, thickness, wire
 from swarm_robot.params import ControllerParams
 from swarm_world.medium import distinct_heard, select
@@ -82,12 +82,13 @@ ids = np.arange(view.robots)
 heard_ids, heard_row, heard = distinct_heard(view)
 _, batch = wire.view_from_msg(wire.view_to_msg(ids, view, heard_ids, heard_row, heard), view.own)
 one = select(view, np.array([3]))
-msgs = [wire.LocalViewMsg()]
-wire.robot_views_to_msgs(np.array([3]), one, msgs)
-single = wire.robot_views_from_msgs(msgs, one.own)
+decoded, _ = wire.robot_views_from_raw(wire.robot_views_to_raw(np.array([3]), one), 2)
+single = wire.robot_views_batch(decoded, one.own)
+command = wire.robot_commands_to_raw(0, np.array([3]), np.zeros((1, 2)), one.own)
+wire.robot_commands_from_raw(command, 2)
 for v in (view, batch, single):
     controller.step(v, ControllerParams.preset("stretch"))
-modules = (boundary, controller, critical, demand, density, flocking, gabriel, leader,
+modules = (boundary, cdr, controller, critical, demand, density, flocking, gabriel, leader,
            local_view, neighbourhood, smoothing, tension, thickness)
 kernels = [k for m in modules for k in vars(m).values() if isinstance(k, CPUDispatcher)]
 print(len(kernels), sum(sum(k.stats.cache_hits.values()) for k in kernels),

@@ -7,7 +7,7 @@ file only for the functions defined in it, not for their callers in other module
 calling `neighbourhood.segment_sum` keeps the old one compiled in), so --fresh first deletes
 the package's whole cache. Each strategy then decides once for a made-up batch
 (`controller.warm_up`), in the one layout every producer's views are brought to
-(`LocalView.compiled_layout`).
+(`LocalView.compiled_layout`); the per-robot topics' codec (swarm_robot.cdr) runs once too.
 
 Run: .venv/bin/python tools/warm_kernels.py [--fresh]
 """
@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 import swarm_robot
-from swarm_robot import controller
+from swarm_robot import controller, wire
 from swarm_robot.params import STRATEGIES, ControllerParams
 
 CACHE = Path(swarm_robot.__file__).resolve().parent / "__pycache__"
@@ -34,6 +34,7 @@ def main() -> None:
     start = time.perf_counter()
     for strategy in STRATEGIES:
         controller.warm_up(5, ControllerParams.preset(strategy))
+    wire.warm_up(5)
     spent = time.perf_counter() - start
     print(f"warm_kernels: the controller's kernels compiled or loaded in {spent:.1f} s")
 

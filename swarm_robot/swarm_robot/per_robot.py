@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -25,7 +26,8 @@ Decide = Callable[[np.ndarray, LocalView], controller.Decision]
 
 
 class RobotNode(Node):
-    """One robot: /robot_<id>/local_view in, /robot_<id>/command out.
+    """One robot: /robot_<id>/local_view in, /robot_<id>/command out (serialized messages,
+    `wire.robot_views_from_raw`).
 
     The node keeps no parameter services and no /clock subscription (it takes its stamps from
     the views): with hundreds of nodes in a process these would outnumber the robot's own
@@ -38,24 +40,21 @@ class RobotNode(Node):
             parameter_overrides=[Parameter("use_sim_time", value=False)],
         )
         self.robot = robot
-        self.answer = RobotCommand()
         self.command = self.create_publisher(
             RobotCommand, topics.robot_command(robot), topics.STREAM
         )
         self.create_subscription(
-            wire.LocalViewMsg, topics.robot_views(robot), self.on_view, topics.STREAM
+            wire.LocalViewMsg,
+            topics.robot_views(robot),
+            lambda raw: pending.add(self, raw),
+            topics.STREAM,
+            raw=True,
         )
-        self.pending = pending
 
-    def on_view(self, msg: wire.LocalViewMsg) -> None:
-        try:
-            wire.check_robot_view(msg, self.pending.leaders)
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed LocalView dropped: {error}", throttle_duration_sec=5.0
-            )
-            return
-        self.pending.add(self, msg)
+    def dropped(self, error: str) -> None:
+        self.get_logger().warning(
+            f"malformed LocalView dropped: {error}", throttle_duration_sec=5.0
+        )
 
 
 class PendingViews:
@@ -70,23 +69,28 @@ class PendingViews:
     ) -> None:
         self.memory, self.decide, self.heard = memory, decide, heard
         self.leaders = memory(np.zeros(0, np.int64)).leaders
-        self.views: dict[int, tuple[RobotNode, wire.LocalViewMsg]] = {}
+        self.views: dict[int, tuple[RobotNode, bytes]] = {}
         self.tick = -1
         self.expected = robots
         self.this_tick = 0
         self.received = 0
 
-    def add(self, node: RobotNode, msg: wire.LocalViewMsg) -> None:
+    def add(self, node: RobotNode, raw: bytes) -> None:
         self.heard()
         self.received += 1
-        if msg.tick != self.tick:
+        try:
+            tick = wire.view_tick(raw)
+        except wire.WireError as error:
+            node.dropped(str(error))
+            return
+        if tick != self.tick:
             self.flush()
             if self.this_tick:
                 self.expected = self.this_tick
-            self.tick, self.this_tick = msg.tick, 0
+            self.tick, self.this_tick = tick, 0
         if node.robot in self.views:
             self.flush()
-        self.views[node.robot] = (node, msg)
+        self.views[node.robot] = (node, raw)
         self.this_tick += 1
         if len(self.views) >= self.expected:
             self.flush()
@@ -95,14 +99,26 @@ class PendingViews:
         """Decide the pending views now and publish each robot's command on its own topic."""
         if not self.views:
             return
-        ids = np.array(sorted(self.views), np.int64)
-        nodes, msgs = zip(*(self.views[robot] for robot in ids.tolist()), strict=True)
+        pending = [self.views[robot] for robot in sorted(self.views)]
         self.views.clear()
-        view = wire.robot_views_from_msgs(list(msgs), self.memory(ids))
+        decoded, errors = wire.robot_views_from_raw([raw for _, raw in pending], self.leaders)
+        if any(errors):
+            for (node, _), error in zip(pending, errors, strict=True):
+                if error:
+                    node.dropped(error)
+            pending = [view for view, error in zip(pending, errors, strict=True) if not error]
+            if not pending:
+                return
+            decoded, _ = wire.robot_views_from_raw([raw for _, raw in pending], self.leaders)
+        ids = np.array([node.robot for node, _ in pending], np.int64)
+        view = wire.robot_views_batch(decoded, self.memory(ids))
         decision = self.decide(ids, view)
-        answers = [node.answer for node in nodes]
-        wire.robot_commands_to_msgs(
-            view.tick, ids, decision.command, decision.broadcast, answers, msgs[0].header.stamp
+        stamp = Time(
+            sec=int(decoded.fields["header.stamp.sec"][0]),
+            nanosec=int(decoded.fields["header.stamp.nanosec"][0]),
         )
-        for node in nodes:
-            node.command.publish(node.answer)
+        answers = wire.robot_commands_to_raw(
+            view.tick, ids, decision.command, decision.broadcast, stamp
+        )
+        for (node, _), answer in zip(pending, answers, strict=True):
+            node.command.publish(answer)

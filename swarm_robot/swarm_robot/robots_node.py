@@ -119,6 +119,8 @@ class RobotsNode(Node):
                 LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.STREAM
             )
         controller.warm_up(self.leaders, self.params)
+        if self.mode == "per_robot":
+            wire.warm_up(self.leaders)
         self.announce()
         self.get_logger().info(
             f"{self.process}: robots {first}..{first + count - 1}, strategy {o.strategy}, "

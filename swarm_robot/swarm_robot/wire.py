@@ -10,9 +10,9 @@ from __future__ import annotations
 import array
 import math
 from dataclasses import fields
-from itertools import chain
 
 import numpy as np
+from builtin_interfaces.msg import Time
 
 from swarm_msgs.msg import (
     BroadcastBatch,
@@ -23,6 +23,7 @@ from swarm_msgs.msg import (
 from swarm_msgs.msg import (
     LocalView as LocalViewMsg,
 )
+from swarm_robot import cdr
 from swarm_robot.local_view import Broadcast, Heard, LocalView
 
 TYPECODES = {"f": "d", "i": "i", "u": "I"}
@@ -30,6 +31,10 @@ TYPECODES = {"f": "d", "i": "i", "u": "I"}
 
 FIELD_DTYPES = {f.name: getattr(Broadcast.initial(1, 1), f.name).dtype for f in fields(Broadcast)}
 """numpy dtype of each Broadcast field, as the rules make them."""
+
+
+SEQUENCES = ("leader_hops", "leader_velocity", "leader_direction", "help")
+"""The Broadcast fields that are sequences (L or 2L per robot) in a Broadcast message."""
 
 
 class WireError(ValueError):
@@ -181,156 +186,177 @@ def commands_from_msg(msg: CommandBatch) -> tuple[np.ndarray, np.ndarray, Broadc
     return ids, command, b
 
 
-def _joined(arrays: object, dtype: type) -> np.ndarray:
-    """The arrays (array.array fields of several messages) one after the other, writable."""
-    return np.frombuffer(bytearray(b"".join(arrays)), dtype=dtype)
-
-
 def _row_size(name: str, leaders: int) -> int:
     return math.prod(row_shape(name, leaders))
 
 
-def _check_broadcasts(msg: BroadcastBatch, n: int, leaders: int) -> None:
-    """WireError unless `msg` holds n rows of broadcasts for `leaders` leaders."""
-    if msg.leaders != leaders:
-        raise WireError(f"heard: broadcasts for {msg.leaders} leaders, expected {leaders}")
-    if len(msg.id) != n:
-        raise WireError(f"heard: {len(msg.id)} rows for {n} neighbours")
+def _stamp(stamp: Time | None) -> dict[str, int]:
+    if stamp is None:
+        return {}
+    return {"header.stamp.sec": stamp.sec, "header.stamp.nanosec": stamp.nanosec}
+
+
+def view_tick(raw: bytes) -> int:
+    """The tick of a serialized LocalView; WireError if it is not one."""
+    try:
+        return int(cdr.peek(LocalViewMsg, raw, ("tick",))[0])
+    except ValueError as error:
+        raise WireError(f"LocalView: {error}") from error
+
+
+def robot_views_to_raw(ids: np.ndarray, view: LocalView, stamp: Time | None = None) -> list[bytes]:
+    """The serialized LocalView of robot ids[k], row k of `view` (links ascending by robot)."""
+    leaders = view.own.leaders
+    links = np.bincount(view.edge_robot, minlength=view.robots)
+    fields = {
+        **_stamp(stamp),
+        "tick": view.tick,
+        "id": ids,
+        "odometry.linear.x": view.velocity[:, 0],
+        "odometry.linear.y": view.velocity[:, 1],
+        "odometry.angular.z": view.omega,
+        "leader": view.leader,
+        "leader_command.x": view.leader_command[:, 0],
+        "leader_command.y": view.leader_command[:, 1],
+        "neighbour_ids": view.neighbour_id,
+        "rel_x": view.rel_pos[:, 0],
+        "rel_y": view.rel_pos[:, 1],
+        "rel_heading": view.rel_heading,
+        "heard.leaders": leaders,
+        "heard.id": view.neighbour_id,
+    }
+    lengths = {name: links for name in ("neighbour_ids", "rel_x", "rel_y", "rel_heading")}
+    lengths["heard.id"] = links
     for name in FIELD_DTYPES:
-        if len(getattr(msg, name)) != n * _row_size(name, leaders):
-            raise WireError(f"heard.{name}: {len(getattr(msg, name))} values for {n} rows")
+        fields[f"heard.{name}"] = getattr(view.heard, name).ravel()
+        lengths[f"heard.{name}"] = links * _row_size(name, leaders)
+    return cdr.encode(LocalViewMsg, view.robots, fields, lengths)
 
 
-def check_robot_view(msg: LocalViewMsg, leaders: int) -> None:
-    """WireError unless the LocalView message's arrays agree with its neighbour count and
-    its broadcasts are for `leaders` leaders."""
-    e = len(msg.neighbour_ids)
-    for name in ("rel_x", "rel_y", "rel_heading"):
-        if len(getattr(msg, name)) != e:
-            raise WireError(f"{name}: {len(getattr(msg, name))} values for {e} neighbours")
-    _check_broadcasts(msg.heard, e, leaders)
+def robot_views_from_raw(raws: list[bytes], leaders: int) -> tuple[cdr.Decoded, list[str]]:
+    """Serialized LocalViews decoded, and for each one what is wrong with it ("" if nothing):
+    not CDR, arrays that disagree with its neighbour count, broadcasts for other than
+    `leaders` leaders."""
+    d = cdr.decode(LocalViewMsg, raws)
+    links = d.lengths["neighbour_ids"]
+    errors = ["" if ok else "truncated or not CDR" for ok in d.ok.tolist()]
+    checks = [("heard.leaders", d.fields["heard.leaders"], leaders)]
+    checks += [(name, d.lengths[name], links) for name in ("rel_x", "rel_y", "rel_heading")]
+    checks += [
+        (f"heard.{name}", d.lengths[f"heard.{name}"], links * _row_size(name, leaders))
+        for name in ("id", *FIELD_DTYPES)
+    ]
+    for name, got, expected in checks:
+        expected = np.broadcast_to(expected, got.shape)
+        for k in np.flatnonzero(got != expected).tolist():
+            errors[k] = errors[k] or f"{name}: {got[k]}, expected {expected[k]}"
+    return d, errors
 
 
-def robot_views_from_msgs(msgs: list[LocalViewMsg], own: Broadcast) -> LocalView:
-    """The LocalView messages of one tick (each passed `check_robot_view`) as one batch of
-    views, robot k's from msgs[k]; `own` (len(msgs) rows) are their last broadcasts."""
-    counts = np.array([len(m.neighbour_ids) for m in msgs], np.int64)
-    links = int(counts.sum())
-    heard = [m.heard for m in msgs]
-    columns = {}
-    for name, dtype in FIELD_DTYPES.items():
-        shape = (links, *row_shape(name, own.leaders))
-        if dtype.kind == "b":
-            values = chain.from_iterable(getattr(h, name) for h in heard)
-            columns[name] = np.fromiter(values, bool, links)
-        else:
-            columns[name] = _joined((getattr(h, name) for h in heard), dtype).reshape(shape)
+def robot_views_batch(d: cdr.Decoded, own: Broadcast) -> LocalView:
+    """Decoded LocalViews (all well-formed, one tick) as one batch, robot k's from message
+    k; `own` are their last broadcasts."""
+    f = d.fields
+    links = d.lengths["neighbour_ids"]
+    e = int(links.sum())
+    heard = {
+        name: f[f"heard.{name}"].reshape(e, *row_shape(name, own.leaders)).astype(dtype, copy=False)
+        for name, dtype in FIELD_DTYPES.items()
+    }
     return LocalView(
-        velocity=np.array([(m.odometry.linear.x, m.odometry.linear.y) for m in msgs]),
-        omega=np.array([m.odometry.angular.z for m in msgs]),
-        leader=np.array([m.leader for m in msgs], np.int64),
-        leader_command=np.array([(m.leader_command.x, m.leader_command.y) for m in msgs]),
+        velocity=np.column_stack((f["odometry.linear.x"], f["odometry.linear.y"])),
+        omega=f["odometry.angular.z"],
+        leader=f["leader"].astype(np.int64),
+        leader_command=np.column_stack((f["leader_command.x"], f["leader_command.y"])),
         own=own,
-        edge_robot=np.repeat(np.arange(len(msgs)), counts),
-        neighbour_id=_joined((m.neighbour_ids for m in msgs), np.uint32).astype(np.int64),
-        rel_pos=np.column_stack(
-            (
-                _joined((m.rel_x for m in msgs), np.float64),
-                _joined((m.rel_y for m in msgs), np.float64),
-            )
-        ),
-        rel_heading=_joined((m.rel_heading for m in msgs), np.float64),
-        heard=Broadcast(**columns),
-        tick=int(msgs[0].tick),
+        edge_robot=np.repeat(np.arange(links.size), links),
+        neighbour_id=f["neighbour_ids"].astype(np.int64),
+        rel_pos=np.column_stack((f["rel_x"], f["rel_y"])),
+        rel_heading=f["rel_heading"],
+        heard=Broadcast(**heard),
+        tick=int(f["tick"][0]),
     )
 
 
-def robot_views_to_msgs(
-    ids: np.ndarray, view: LocalView, msgs: list[LocalViewMsg], stamp: object = None
-) -> None:
-    """Fill msgs[k] (reused from tick to tick) with the view of robot ids[k], row k of
-    `view`, whose links are ascending by robot."""
-    starts = np.searchsorted(view.edge_robot, np.arange(view.robots + 1)).tolist()
-    heard = {name: getattr(view.heard, name) for name in FIELD_DTYPES}
-    links = {
-        "neighbour_ids": np.ascontiguousarray(view.neighbour_id, np.uint32),
-        "rel_x": np.ascontiguousarray(view.rel_pos[:, 0]),
-        "rel_y": np.ascontiguousarray(view.rel_pos[:, 1]),
-        "rel_heading": np.ascontiguousarray(view.rel_heading, np.float64),
+def robot_commands_to_raw(
+    tick: int, ids: np.ndarray, command: np.ndarray, b: Broadcast, stamp: Time | None = None
+) -> list[bytes]:
+    """The serialized RobotCommand of robot ids[k] for `tick`: command[k] (m/s, body frame)
+    and row k of `b`."""
+    n = len(ids)
+    fields = {
+        **_stamp(stamp),
+        "tick": tick,
+        "id": ids,
+        "cmd_vel.linear.x": command[:, 0],
+        "cmd_vel.linear.y": command[:, 1],
+        "broadcast.id": ids,
     }
-    velocity, omega = view.velocity.tolist(), view.omega.tolist()
-    leader, leader_command = view.leader.tolist(), view.leader_command.tolist()
-    for k, (robot, msg) in enumerate(zip(ids.tolist(), msgs, strict=True)):
-        a, b = starts[k], starts[k + 1]
-        if stamp is not None:
-            msg.header.stamp = stamp
-        msg.tick, msg.id, msg.leader = int(view.tick), robot, leader[k]
-        msg.odometry.linear.x, msg.odometry.linear.y = velocity[k]
-        msg.odometry.angular.z = omega[k]
-        msg.leader_command.x, msg.leader_command.y = leader_command[k]
-        for name, values in links.items():
-            setattr(msg, name, packed(values[a:b], values.dtype))
-        out = msg.heard
-        out.leaders = view.own.leaders
-        out.id = msg.neighbour_ids
-        for name, values in heard.items():
-            setattr(out, name, packed(values[a:b], FIELD_DTYPES[name]))
-
-
-def check_robot_command(msg: RobotCommand, leaders: int) -> None:
-    """WireError unless the RobotCommand's broadcast has the rows of `leaders` leaders."""
-    for name in ("leader_hops", "leader_velocity", "leader_direction", "help"):
-        size = len(getattr(msg.broadcast, name))
-        if size != _row_size(name, leaders):
-            raise WireError(f"broadcast.{name}: {size} values for {leaders} leaders")
-
-
-def robot_commands_to_msgs(
-    tick: int,
-    ids: np.ndarray,
-    command: np.ndarray,
-    b: Broadcast,
-    msgs: list[RobotCommand],
-    stamp: object = None,
-) -> None:
-    """Fill msgs[k] (reused from tick to tick) with the decision of robot ids[k] for `tick`:
-    command[k] (m/s, body frame) and row k of `b`."""
-    columns = {}
+    lengths = {}
     for name in FIELD_DTYPES:
         value = getattr(b, name)
-        shape = row_shape(name, b.leaders)
-        columns[name] = value.tolist() if shape == () else value.reshape(len(b), -1)
-    moves = command.tolist()
-    for k, (robot, msg) in enumerate(zip(ids.tolist(), msgs, strict=True)):
-        if stamp is not None:
-            msg.header.stamp = stamp
-        msg.tick, msg.id = int(tick), robot
-        msg.cmd_vel.linear.x, msg.cmd_vel.linear.y = moves[k]
-        out = msg.broadcast
-        out.id = robot
-        for name, column in columns.items():
-            value = column[k]
-            if isinstance(column, np.ndarray) and name not in ("velocity", "command"):
-                value = packed(value, FIELD_DTYPES[name])
-            setattr(out, name, value)
+        fields[f"broadcast.{name}"] = value if value.ndim <= 1 else value.reshape(n, -1)
+        if name in SEQUENCES:
+            fields[f"broadcast.{name}"] = value.ravel()
+            lengths[f"broadcast.{name}"] = np.full(n, _row_size(name, b.leaders))
+    return cdr.encode(RobotCommand, n, fields, lengths)
 
 
-def robot_commands_from_msgs(
-    msgs: list[RobotCommand], leaders: int
-) -> tuple[np.ndarray, np.ndarray, Broadcast]:
-    """(ids (n,), command (n, 2) m/s body frame, Broadcast) from RobotCommand messages that
-    passed `check_robot_command`."""
-    n = len(msgs)
-    said = [m.broadcast for m in msgs]
-    columns = {}
+def command_sender(raw: bytes) -> tuple[int, int]:
+    """(tick, robot id) of a serialized RobotCommand; WireError if it is not one."""
+    try:
+        tick, robot = cdr.peek(RobotCommand, raw, ("tick", "id"))
+    except ValueError as error:
+        raise WireError(f"RobotCommand: {error}") from error
+    return int(tick), int(robot)
+
+
+def robot_commands_from_raw(
+    raws: list[bytes], leaders: int
+) -> tuple[np.ndarray, np.ndarray, Broadcast, list[str]]:
+    """(ids (n,), command (n, 2) m/s body frame, Broadcast, errors) of serialized
+    RobotCommands; errors[k] says what is wrong with message k ("" if nothing): its rows
+    are meaningless then."""
+    d = cdr.decode(RobotCommand, raws)
+    f, n = d.fields, len(raws)
+    errors = ["" if ok else "truncated or not CDR" for ok in d.ok.tolist()]
+    for name in SEQUENCES:
+        got = d.lengths[f"broadcast.{name}"]
+        for k in np.flatnonzero(got != _row_size(name, leaders)).tolist():
+            errors[k] = errors[k] or f"broadcast.{name}: {got[k]} values for {leaders} leaders"
+    if any(errors):
+        keep = [raw for raw, error in zip(raws, errors, strict=True) if not error]
+        ids, command, said, _ = (
+            robot_commands_from_raw(keep, leaders)
+            if keep
+            else (np.zeros(0, np.int64), np.zeros((0, 2)), Broadcast.initial(0, leaders), [])
+        )
+        return ids, command, said, errors
+    said = {}
     for name, dtype in FIELD_DTYPES.items():
-        shape = (n, *row_shape(name, leaders))
-        if name in ("velocity", "command"):
-            columns[name] = np.array([getattr(s, name) for s in said], dtype).reshape(shape)
-        elif len(shape) == 1:
-            columns[name] = np.array([getattr(s, name) for s in said], dtype)
-        else:
-            columns[name] = _joined((getattr(s, name) for s in said), dtype).reshape(shape)
-    ids = np.array([m.id for m in msgs], np.int64)
-    command = np.array([(m.cmd_vel.linear.x, m.cmd_vel.linear.y) for m in msgs]).reshape(n, 2)
-    return ids, command, Broadcast(**columns)
+        said[name] = f[f"broadcast.{name}"].reshape(n, *row_shape(name, leaders)).astype(dtype)
+    command = np.column_stack((f["cmd_vel.linear.x"], f["cmd_vel.linear.y"]))
+    return f["id"].astype(np.int64), command, Broadcast(**said), errors
+
+
+def warm_up(leaders: int) -> None:
+    """Encode and decode two made-up robots' views and commands, so that the codec's kernels
+    are compiled or loaded from numba's cache now and not at the first tick."""
+    own = Broadcast.initial(2, leaders)
+    pair = np.array([1, 0])
+    view = LocalView(
+        velocity=np.zeros((2, 2)),
+        omega=np.zeros(2),
+        leader=np.array([0, -1]),
+        leader_command=np.zeros((2, 2)),
+        own=own,
+        edge_robot=np.array([0, 1]),
+        neighbour_id=pair,
+        rel_pos=np.zeros((2, 2)),
+        rel_heading=np.zeros(2),
+        heard=Heard(own, pair),
+    )
+    ids = np.arange(2)
+    decoded, _ = robot_views_from_raw(robot_views_to_raw(ids, view), leaders)
+    robot_views_batch(decoded, own)
+    robot_commands_from_raw(robot_commands_to_raw(0, ids, np.zeros((2, 2)), own), leaders)

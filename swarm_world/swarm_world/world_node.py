@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rosgraph_msgs.msg import Clock
@@ -104,7 +105,6 @@ class Host:
     ids: np.ndarray
     per_robot: bool
     publishers: dict[int, Publisher] = field(default_factory=dict)
-    views: dict[int, wire.LocalViewMsg] = field(default_factory=dict)
     last_heard: float = field(default_factory=time.monotonic)
     lost: bool = False
 
@@ -127,6 +127,7 @@ class WorldNode(Node):
         self.world = World(s, physics)
         self.broadcasts = Broadcast.initial(s.robots, s.leaders)
         self.medium = Medium(s)
+        wire.warm_up(s.leaders)
         self.commands = np.zeros((s.robots, 2))
         self.answered = np.zeros(s.robots, bool)
         self.silent = np.zeros(s.robots, bool)
@@ -138,7 +139,7 @@ class WorldNode(Node):
         self.lost_messages = 0
         self.late_ticks = 0
         self.received = 0
-        self.robot_answers: dict[int, RobotCommand] = {}
+        self.robot_answers: dict[int, bytes] = {}
 
         self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
         self.truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH, topics.TRUTH)
@@ -183,9 +184,12 @@ class WorldNode(Node):
                 host.publishers[robot] = self.create_publisher(
                     wire.LocalViewMsg, topics.robot_views(robot), topics.STREAM
                 )
-                host.views[robot] = wire.LocalViewMsg()
                 self.create_subscription(
-                    RobotCommand, topics.robot_command(robot), self.on_robot_command, topics.STREAM
+                    RobotCommand,
+                    topics.robot_command(robot),
+                    self.on_robot_command,
+                    topics.STREAM,
+                    raw=True,
                 )
         else:
             host.publishers[-1] = self.create_publisher(
@@ -227,30 +231,35 @@ class WorldNode(Node):
             return
         self.accept(msg.tick, ids, command, said)
 
-    def on_robot_command(self, msg: RobotCommand) -> None:
-        """Keep a robot's answer (the newest) until the tick's answers are accepted at once."""
+    def on_robot_command(self, raw: bytes) -> None:
+        """Keep a robot's answer (the newest, serialized) until the tick's answers are
+        accepted at once."""
         self.received += 1
         try:
-            wire.check_robot_command(msg, self.scenario.leaders)
+            tick, robot = wire.command_sender(raw)
         except wire.WireError as error:
             self.get_logger().warning(
                 f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
             )
             return
-        host = self.owner.get(msg.id)
-        if host is None or (self.mode == "lockstep" and msg.tick != self.tick):
+        host = self.owner.get(robot)
+        if host is None or (self.mode == "lockstep" and tick != self.tick):
             return
-        self.robot_answers[msg.id] = msg
-        self.answered[msg.id] = True
+        self.robot_answers[robot] = raw
+        self.answered[robot] = True
         host.last_heard = time.monotonic()
 
     def accept_robot_answers(self) -> None:
-        if self.robot_answers:
-            ids, command, said = wire.robot_commands_from_msgs(
-                list(self.robot_answers.values()), self.scenario.leaders
+        if not self.robot_answers:
+            return
+        raws = list(self.robot_answers.values())
+        self.robot_answers.clear()
+        ids, command, said, errors = wire.robot_commands_from_raw(raws, self.scenario.leaders)
+        for error in filter(None, errors):
+            self.get_logger().warning(
+                f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
             )
-            self.robot_answers.clear()
-            self.accept(self.tick, ids, command, said)
+        self.accept(self.tick, ids, command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
         if not self.stop_reason:
@@ -273,11 +282,10 @@ class WorldNode(Node):
                 continue
             part = select(view, rows)
             if host.per_robot:
-                robots = ids[rows].tolist()
-                msgs = [host.views[robot] for robot in robots]
-                wire.robot_views_to_msgs(ids[rows], part, msgs, when)
-                for robot, msg in zip(robots, msgs, strict=True):
-                    host.publishers[robot].publish(msg)
+                robots = ids[rows]
+                views = wire.robot_views_to_raw(robots, part, when)
+                for robot, raw in zip(robots.tolist(), views, strict=True):
+                    host.publishers[robot].publish(raw)
             else:
                 senders, heard_row, heard = distinct_heard(part)
                 host.publishers[-1].publish(
@@ -318,16 +326,14 @@ class WorldNode(Node):
             msg.ids = wire.packed(ids, np.uint32)
             self.failures.publish(msg)
 
-    def wait_for_answers(
-        self, executor: SingleThreadedExecutor, live: np.ndarray, deadline: float
-    ) -> None:
+    def wait_for_answers(self, executor: Executor, live: np.ndarray, deadline: float) -> None:
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
             if self.mode == "lockstep" and self.answered[live].all():
                 return
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
         self.drain(executor)
 
-    def drain(self, executor: SingleThreadedExecutor) -> None:
+    def drain(self, executor: Executor) -> None:
         """Take the answers already waiting, even when the tick's time is up: a real-time
         world behind its schedule must still hear its robots (or it loses them all)."""
         received = -1
@@ -368,7 +374,7 @@ class WorldNode(Node):
         batches = any(not host.per_robot for host in self.hosts.values())
         return views and commands and (not batches or self.count_publishers(topics.COMMANDS) > 0)
 
-    def wait_for_listener(self, executor: SingleThreadedExecutor) -> None:
+    def wait_for_listener(self, executor: Executor) -> None:
         """Give the ground truth's subscribers (the evaluator) up to TRUTH_GRACE s to be
         matched, so that a slow DDS discovery on a loaded machine does not hide tick 0 and the
         first ticks from them; a world that nobody evaluates starts after that, with a warning."""
@@ -382,7 +388,7 @@ class WorldNode(Node):
                 return
             executor.spin_once(timeout_sec=0.1)
 
-    def run(self, executor: SingleThreadedExecutor) -> None:
+    def run(self, executor: Executor) -> None:
         """Wait for every robot to be hosted, then tick until the run ends."""
         deadline = time.monotonic() + self.options.start_timeout
         while len(self.owner) < self.scenario.robots and rclpy.ok():
@@ -421,7 +427,7 @@ class WorldNode(Node):
             f"{self.late_ticks} ticks late"
         )
 
-    def step_once(self, executor: SingleThreadedExecutor, period: float, next_tick: float) -> None:
+    def step_once(self, executor: Executor, period: float, next_tick: float) -> None:
         w = self.world
         self.tick = w.tick
         when = stamp(w.time)
@@ -453,7 +459,7 @@ def main(argv: list[str] | None = None, physics: type = DiscPhysics) -> int:
     node = ros_params.start_node("world", argv, lambda: WorldNode(physics))
     if node is None:
         return 2
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     code = 0
     executor.add_node(node)
     try:
