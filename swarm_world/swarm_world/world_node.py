@@ -8,7 +8,9 @@ contract a bridge to real robots implements.
 
 Lockstep (default): tick k waits until every live robot answered tick k, or `step_timeout`
 passes (the missing answers count as lost messages). Real time: ticks at tick_rate Hz of wall
-time and applies the newest command of each robot, as a real radio would.
+time and applies the newest command of each robot, as a real radio would; a tick that overruns
+its period still takes every answer already waiting, and the next starts at once, without
+catching up (the world counts late ticks and answers that missed their tick).
 """
 
 from __future__ import annotations
@@ -138,6 +140,7 @@ class WorldNode(Node):
         self.stop_reason = ""
         self.lost_messages = 0
         self.late_ticks = 0
+        self.late_answers = 0
         self.received = 0
         self.robot_answers: dict[int, bytes] = {}
 
@@ -423,8 +426,8 @@ class WorldNode(Node):
                 self.stop_reason = "no robot left"
         self.get_logger().info(
             f"stopped at tick {self.world.tick} (t = {self.world.time:.2f} s): {self.stop_reason}; "
-            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost, "
-            f"{self.late_ticks} ticks late"
+            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost; "
+            f"real time: {self.late_answers} answers late, {self.late_ticks} ticks late"
         )
 
     def step_once(self, executor: Executor, period: float, next_tick: float) -> None:
@@ -449,7 +452,14 @@ class WorldNode(Node):
         missing = live[~self.answered[live]]
         if self.mode == "lockstep" and missing.size:
             self.lost_messages += missing.size
+            self.get_logger().warning(
+                f"tick {self.tick}: no answer within step_timeout from {missing.size} robots "
+                f"({missing[:5].tolist()}...)",
+                throttle_duration_sec=5.0,
+            )
             self.commands[missing] = 0.0
+        elif missing.size:
+            self.late_answers += missing.size
         self.drop_silent_hosts()
         failed = w.step(self.commands[w.ids])
         self.publish_failures(failed, "random")
