@@ -1,12 +1,15 @@
 """Real-time factor and memory of a distributed run (`swarm-launch`).
 
     python bench/bench_launch.py --robots 400 --processes 2 --max-time 30
-    python bench/bench_launch.py --robots 100 --mode per_robot --max-time 600
+    python bench/bench_launch.py --sizes 20,100,400 --mode per_robot --max-time 10
 
-Runs swarm-launch, samples the resident memory of it and all its child processes every
-0.5 s, and prints simulated seconds per wall second (lockstep runs as fast as it can), the
-peak total RSS, the load average before the run, and how many answers the world counted as
-lost (a lockstep tick whose answers did not arrive within step_timeout). Run with env.sh
+Runs swarm-launch (once per size), samples the resident memory of it and all its child
+processes every 0.5 s, and prints one JSON row per run: simulated seconds per wall second
+(lockstep runs as fast as it can; --realtime ticks at 60 Hz of wall time), the views and
+commands carried per wall second (one per robot and tick each in per_robot mode, one per
+process in batch mode), the peak total RSS, the load average before the run, and how many
+answers the world counted as lost (a lockstep tick whose answers did not arrive within
+step_timeout) or late (real time: not there by the end of their tick). Run with env.sh
 sourced.
 """
 
@@ -36,21 +39,13 @@ def total_rss(root: psutil.Process) -> int:
     return total
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--robots", type=int, default=400)
-    ap.add_argument("--leaders", type=int, default=5)
-    ap.add_argument("--processes", type=int, default=2)
-    ap.add_argument("--mode", default="batch", choices=("batch", "per_robot"))
-    ap.add_argument("--max-time", type=float, default=30.0)
-    ap.add_argument("--strategy", default="all")
-    ap.add_argument("--set", action="append", default=[], help="passed to swarm-launch")
-    args = ap.parse_args()
+def run(args: argparse.Namespace, robots: int) -> dict:
+    """One swarm-launch run of `robots` robots: its figures, or the error."""
     log_dir = tempfile.mkdtemp(prefix="bench-launch-")
     argv = [
         "swarm-launch",
         "--robots",
-        str(args.robots),
+        str(robots),
         "--leaders",
         str(args.leaders),
         "--processes",
@@ -63,6 +58,7 @@ def main() -> int:
         args.strategy,
         "--log-dir",
         log_dir,
+        *(["--realtime"] if args.realtime else []),
         *(f for item in args.set for f in ("--set", item)),
     ]
     load = os.getloadavg()[0]
@@ -75,30 +71,54 @@ def main() -> int:
     wall = time.monotonic() - started
     out = launcher.stdout.read().strip().splitlines()
     if launcher.returncode != 0 or not out:
-        print(f"swarm-launch failed ({launcher.returncode}); logs in {log_dir}", file=sys.stderr)
-        return 1
+        return {
+            "robots": robots,
+            "error": f"swarm-launch exit {launcher.returncode}",
+            "logs": log_dir,
+        }
     result = json.loads(out[-1])
     sim = result["steps"] / 60.0
-    lost = re.findall(r"(\d+) answers lost", (Path(log_dir) / "world.log").read_text())
-    print(
-        json.dumps(
-            {
-                "robots": args.robots,
-                "mode": args.mode,
-                "processes": args.processes,
-                "sim_s": round(sim, 2),
-                "run_wall_s": round(result["wall_s"], 2),
-                "real_time_factor": round(sim / result["wall_s"], 3),
-                "total_wall_s_with_startup": round(wall, 2),
-                "peak_rss_mb": round(peak / 2**20, 1),
-                "answers_lost": int(lost[-1]) if lost else None,
-                "load_before": round(load, 2),
-                "disconnected": result["disconnected"],
-                "logs": log_dir,
-            }
-        )
-    )
-    return 0
+    world = (Path(log_dir) / "world.log").read_text()
+    lost = re.findall(r"(\d+) answers lost", world)
+    late = re.findall(r"(\d+) answers late", world)
+    senders = robots if args.mode == "per_robot" else args.processes
+    return {
+        "robots": robots,
+        "mode": args.mode + (" realtime" if args.realtime else ""),
+        "processes": args.processes,
+        "sim_s": round(sim, 2),
+        "run_wall_s": round(result["wall_s"], 2),
+        "real_time_factor": round(sim / result["wall_s"], 3),
+        "views_and_commands_per_s": round(2 * senders * result["steps"] / result["wall_s"]),
+        "total_wall_s_with_startup": round(wall, 2),
+        "peak_rss_mb": round(peak / 2**20, 1),
+        "answers_lost": int(lost[-1]) if lost else None,
+        "answers_late": int(late[-1]) if late else None,
+        "load_before": round(load, 2),
+        "disconnected": result["disconnected"],
+        "logs": log_dir,
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--robots", type=int, default=400)
+    ap.add_argument("--sizes", help="comma-separated robot counts, one run and row each")
+    ap.add_argument("--leaders", type=int, default=5)
+    ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--mode", default="batch", choices=("batch", "per_robot"))
+    ap.add_argument("--realtime", action="store_true", help="the world ticks at 60 Hz wall time")
+    ap.add_argument("--max-time", type=float, default=30.0)
+    ap.add_argument("--strategy", default="all")
+    ap.add_argument("--set", action="append", default=[], help="passed to swarm-launch")
+    args = ap.parse_args()
+    sizes = [int(n) for n in args.sizes.split(",")] if args.sizes else [args.robots]
+    failed = False
+    for robots in sizes:
+        row = run(args, robots)
+        failed |= "error" in row
+        print(json.dumps(row), flush=True)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
