@@ -98,7 +98,9 @@ def test_encode_writes_what_rclpy_reads(views):
     again = cdr.encode(RobotCommand, len(commands), d.fields, d.lengths)
     assert [deserialize_message(raw, RobotCommand) for raw in again] == commands
     assert cdr.peek(RobotCommand, again[2], ("tick", "id")) == (commands[2].tick, commands[2].id)
-    assert cdr.peek(wire.LocalViewMsg, serialize_message(views[3]), ("tick",)) == (views[3].tick,)
+    raw = serialize_message(views[3])
+    expected = (views[3].tick, views[3].odometry.angular.z)
+    assert cdr.peek(wire.LocalViewMsg, raw, ("tick", "odometry.angular.z")) == expected
 
 
 def test_a_malformed_message_spoils_only_itself(views):

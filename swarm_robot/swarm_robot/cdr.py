@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 import re
+import struct
 from dataclasses import dataclass
 from functools import cache
 
@@ -275,22 +276,36 @@ def peek(msg_type: type, raw: bytes, paths: tuple[str, ...]) -> tuple:
         raise ValueError("not little-endian CDR")
     found: dict[str, object] = {}
     offset = 0
-    data = memoryview(raw)[len(HEADER) :]
-    for leaf in leaves(msg_type):
-        if len(found) == len(paths):
-            break
-        if leaf.sequence:
-            offset = -(-offset // 4) * 4
-            (count,) = np.frombuffer(data, "<u4", 1, offset)
-            size = 1 if leaf.dtype is None else leaf.dtype.itemsize
-            offset += 4
-            if count:
-                offset = -(-offset // min(size, 8)) * min(size, 8)
-            offset += int(count) * size
-        else:
-            step = min(leaf.dtype.itemsize, 8)
-            offset = -(-offset // step) * step
-            if leaf.path in paths:
-                found[leaf.path] = np.frombuffer(data, leaf.dtype, 1, offset)[0].item()
-            offset += leaf.count * leaf.dtype.itemsize
+    try:
+        for leaf in leaves(msg_type):
+            if len(found) == len(paths):
+                break
+            if leaf.sequence:
+                offset = -(-offset // 4) * 4
+                (count,) = _UINT32.unpack_from(raw, len(HEADER) + offset)
+                size = 1 if leaf.dtype is None else leaf.dtype.itemsize
+                offset += 4
+                if count:
+                    offset = -(-offset // min(size, 8)) * min(size, 8)
+                offset += count * size
+            else:
+                step = min(leaf.dtype.itemsize, 8)
+                offset = -(-offset // step) * step
+                if leaf.path in paths:
+                    (found[leaf.path],) = _struct(leaf.dtype).unpack_from(raw, len(HEADER) + offset)
+                offset += leaf.count * leaf.dtype.itemsize
+    except struct.error as error:
+        raise ValueError(f"truncated: {error}") from error
     return tuple(found[path] for path in paths)
+
+
+_UINT32 = struct.Struct("<I")
+
+
+@cache
+def _struct(dtype: np.dtype) -> struct.Struct:
+    """The struct format of one little-endian value of a numpy dtype."""
+    if dtype.kind == "b":
+        return struct.Struct("<?")
+    codes = {"u": "BHIQ", "i": "bhiq", "f": "  fd"}[dtype.kind]
+    return struct.Struct("<" + codes[dtype.itemsize.bit_length() - 1])
