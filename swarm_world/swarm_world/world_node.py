@@ -26,6 +26,7 @@ from rclpy.executors import Executor, ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
@@ -107,6 +108,7 @@ class Host:
     ids: np.ndarray
     per_robot: bool
     publishers: dict[int, Publisher] = field(default_factory=dict)
+    commands: list[Subscription] = field(default_factory=list)
     last_heard: float = field(default_factory=time.monotonic)
     lost: bool = False
 
@@ -187,12 +189,14 @@ class WorldNode(Node):
                 host.publishers[robot] = self.create_publisher(
                     wire.LocalViewMsg, topics.robot_views(robot), topics.STREAM
                 )
-                self.create_subscription(
-                    RobotCommand,
-                    topics.robot_command(robot),
-                    self.on_robot_command,
-                    topics.STREAM,
-                    raw=True,
+                host.commands.append(
+                    self.create_subscription(
+                        RobotCommand,
+                        topics.robot_command(robot),
+                        self.on_robot_command,
+                        topics.STREAM,
+                        raw=True,
+                    )
                 )
         else:
             host.publishers[-1] = self.create_publisher(
@@ -361,18 +365,16 @@ class WorldNode(Node):
             self.publish_failures(np.sort(gone), "process_lost")
 
     def connected(self) -> bool:
-        """Every view publisher has its subscriber and every robot's command topic its
-        publisher, so that the first tick is not lost to DDS discovery."""
+        """Every view publisher has its subscriber and every robot's command subscription its
+        publisher (matched, not only known to the graph), so that the first tick is not lost
+        to DDS discovery."""
         views = all(
             pub.get_subscription_count() > 0
             for host in self.hosts.values()
             for pub in host.publishers.values()
         )
         commands = all(
-            self.count_publishers(topics.robot_command(robot)) > 0
-            for host in self.hosts.values()
-            if host.per_robot
-            for robot in host.ids.tolist()
+            sub.get_publisher_count() > 0 for host in self.hosts.values() for sub in host.commands
         )
         batches = any(not host.per_robot for host in self.hosts.values())
         return views and commands and (not batches or self.count_publishers(topics.COMMANDS) > 0)
