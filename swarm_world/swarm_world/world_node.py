@@ -419,7 +419,7 @@ class WorldNode(Node):
         while rclpy.ok() and not self.stop_reason:
             self.step_once(executor, period, next_tick)
             next_tick += period
-            if self.mode == "realtime" and time.monotonic() > next_tick:
+            if self.mode == "realtime" and time.monotonic() > next_tick + period:
                 self.late_ticks += 1
                 next_tick = time.monotonic()
             if self.world.tick > limit:
