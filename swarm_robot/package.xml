@@ -15,6 +15,7 @@
   <depend>rcl_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>builtin_interfaces</depend>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
