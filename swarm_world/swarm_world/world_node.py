@@ -259,13 +259,16 @@ class WorldNode(Node):
     def accept_robot_answers(self) -> None:
         if not self.robot_answers:
             return
-        raws = list(self.robot_answers.values())
+        senders, raws = list(self.robot_answers), list(self.robot_answers.values())
         self.robot_answers.clear()
         ids, command, said, errors = wire.robot_commands_from_raw(raws, self.scenario.leaders)
-        for error in filter(None, errors):
-            self.get_logger().warning(
-                f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
-            )
+        for robot, error in zip(senders, errors, strict=True):
+            if error:
+                self.answered[robot] = False
+                self.get_logger().warning(
+                    f"malformed RobotCommand from robot {robot} dropped: {error}",
+                    throttle_duration_sec=5.0,
+                )
         self.accept(self.tick, ids, command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
