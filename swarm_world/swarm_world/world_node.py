@@ -8,9 +8,11 @@ contract a bridge to real robots implements.
 
 Lockstep (default): tick k waits until every live robot answered tick k, or `step_timeout`
 passes (the missing answers count as lost messages). Real time: ticks at tick_rate Hz of wall
-time and applies the newest command of each robot, as a real radio would; a tick that overruns
-its period still takes every answer already waiting, and the next starts at once, without
-catching up (the world counts late ticks and answers that missed their tick).
+time and applies the newest command of each robot, as a real radio would: a tick starts on
+the wall clock and ends when every live robot answered or its period is over; one that
+overruns still takes every answer already waiting, and a world more than a period behind
+starts the next tick at once, without catching up (it counts late ticks and the answers that
+missed their tick).
 """
 
 from __future__ import annotations
@@ -338,10 +340,15 @@ class WorldNode(Node):
 
     def wait_for_answers(self, executor: Executor, live: np.ndarray, deadline: float) -> None:
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
-            if self.mode == "lockstep" and self.answered[live].all():
+            if self.answered[live].all():
                 return
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
         self.drain(executor)
+
+    def idle_until(self, executor: Executor, when: float) -> None:
+        """Real time: the next tick starts on the wall clock, not when this one is done."""
+        while time.monotonic() < when and not self.stop_reason and rclpy.ok():
+            executor.spin_once(timeout_sec=max(0.0, min(0.05, when - time.monotonic())))
 
     def drain(self, executor: Executor) -> None:
         """Take the answers already waiting, even when the tick's time is up: a real-time
@@ -420,6 +427,8 @@ class WorldNode(Node):
         period = 1.0 / self.scenario.tick_rate
         next_tick = time.monotonic()
         while rclpy.ok() and not self.stop_reason:
+            if self.mode == "realtime":
+                self.idle_until(executor, next_tick)
             self.step_once(executor, period, next_tick)
             next_tick += period
             if self.mode == "realtime" and time.monotonic() > next_tick + period:
