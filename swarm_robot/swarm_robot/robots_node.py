@@ -20,19 +20,23 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch, RobotCommand
+from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch
 from swarm_robot import controller, ros_params, topics, wire
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
 from swarm_robot.params import STRATEGIES, ControllerParams
+from swarm_robot.per_robot import PendingViews, RobotNode
 from swarm_robot.schema import Limit, Relation, Schema
 
 MODES = ("batch", "per_robot")
 NAMESAKE_WINDOW = 1.0
 """s a starting process looks for another process serving its views topic."""
+IDLE = 0.002
+"""s without a new view after which a robots process decides the views it has (per_robot)."""
 
 
 @dataclass(frozen=True)
@@ -120,6 +124,8 @@ class RobotsNode(Node):
                 LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.STREAM
             )
         controller.warm_up(self.leaders, self.params)
+        if self.mode == "per_robot":
+            wire.warm_up(self.leaders)
         self.get_logger().info(
             f"{self.process}: robots {first}..{first + count - 1}, strategy {o.strategy}, "
             f"mode {self.mode}"
@@ -135,7 +141,7 @@ class RobotsNode(Node):
             topics.batch_views(self.process) if self.mode == "batch" else topics.robot_views(first)
         )
 
-    def namesake(self, executor: SingleThreadedExecutor) -> bool:
+    def namesake(self, executor: Executor) -> bool:
         """Whether another process serves this one's views topic (seen within
         NAMESAKE_WINDOW s); if so it is logged as an error."""
         topic, deadline = self.views_topic(), time.monotonic() + NAMESAKE_WINDOW
@@ -149,10 +155,14 @@ class RobotsNode(Node):
             executor.spin_once(timeout_sec=0.1)
         return False
 
-    def serve(self, executor: SingleThreadedExecutor) -> None:
-        """Answer the world until it has been silent for silence_timeout."""
+    def serve(self, executor: Executor, pending: PendingViews | None) -> None:
+        """Answer the world until it has been silent for silence_timeout; in per_robot mode,
+        decide the pending views once the executor has had nothing new for IDLE s."""
         while rclpy.ok():
-            executor.spin_once(timeout_sec=0.5)
+            received = pending.received if pending else 0
+            executor.spin_once(timeout_sec=IDLE if pending and pending.views else 0.5)
+            if pending and pending.received == received:
+                pending.flush()
             if self.world_silent():
                 self.get_logger().info(
                     f"{self.process}: world silent for {self.options.silence_timeout} s; exiting"
@@ -164,6 +174,18 @@ class RobotsNode(Node):
         msg.ids = wire.packed(self.robots.ids, np.uint32)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.join.publish(msg)
+
+    def pending_views(self) -> PendingViews | None:
+        """In per_robot mode, where the robot nodes' views wait to be decided together."""
+        if self.mode != "per_robot":
+            return None
+        robots = self.robots
+        return PendingViews(
+            robots.ids.size,
+            lambda ids: robots.memory.take(robots.rows(ids)),
+            robots.decide,
+            self.heard_world,
+        )
 
     def heard_world(self) -> None:
         self.last_heard = time.monotonic()
@@ -193,52 +215,20 @@ class RobotsNode(Node):
         )
 
 
-class RobotNode(Node):
-    """One robot in per-robot mode: /robot_<id>/local_view in, /robot_<id>/command out."""
-
-    def __init__(self, robot: int, robots: Robots, host: RobotsNode) -> None:
-        super().__init__(f"robot_{robot}")
-        self.robot = robot
-        self.robots = robots
-        self.host = host
-        self.command = self.create_publisher(
-            RobotCommand, topics.robot_command(robot), topics.STREAM
-        )
-        self.create_subscription(
-            wire.LocalViewMsg, topics.robot_views(robot), self.on_view, topics.STREAM
-        )
-
-    def on_view(self, msg: wire.LocalViewMsg) -> None:
-        self.host.heard_world()
-        ids = np.array([self.robot])
-        try:
-            view = wire.single_view_from_msg(msg, self.robots.memory.take(self.robots.rows(ids)))
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed LocalView dropped: {error}", throttle_duration_sec=5.0
-            )
-            return
-        decision = self.robots.decide(ids, view)
-        self.command.publish(
-            wire.single_command_to_msg(
-                msg.tick, self.robot, decision.command, decision.broadcast, msg.header.stamp
-            )
-        )
-
-
 def main(argv: list[str] | None = None) -> int:
     host = ros_params.start_node("robots", argv, RobotsNode)
     if host is None:
         return 2
+    pending = host.pending_views()
     nodes: list[Node] = [host]
-    if host.mode == "per_robot":
-        nodes += [RobotNode(int(robot), host.robots, host) for robot in host.robots.ids.tolist()]
-    with ros_params.spinning(*nodes) as executor:
+    if pending is not None:
+        nodes += [RobotNode(int(robot), pending) for robot in host.robots.ids.tolist()]
+    with ros_params.spinning(*nodes, executor=EventsExecutor()) as executor:
         if host.namesake(executor):
             return 1
         host.announce()
         try:
-            host.serve(executor)
+            host.serve(executor, pending)
         finally:
             if host.robots.ignored:
                 host.get_logger().info(

@@ -30,7 +30,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -155,11 +155,11 @@ def start_node(prog: str, argv: list[str] | None, make: Callable[[], N]) -> N | 
 
 
 @contextmanager
-def spinning(*nodes: Node) -> Iterator[SingleThreadedExecutor]:
-    """An executor of `nodes` for the with-block. Ctrl-C and SIGTERM (KeyboardInterrupt,
-    ExternalShutdownException) end the block quietly; however it ends, the executor and the
-    nodes are destroyed and rclpy is shut down."""
-    executor = SingleThreadedExecutor()
+def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executor]:
+    """An executor of `nodes` (a SingleThreadedExecutor unless given) for the with-block.
+    Ctrl-C and SIGTERM (KeyboardInterrupt, ExternalShutdownException) end the block quietly;
+    however it ends, the executor and the nodes are destroyed and rclpy is shut down."""
+    executor = executor or SingleThreadedExecutor()
     for node in nodes:
         executor.add_node(node)
     try:

@@ -8,13 +8,12 @@ here. Malformed messages raise `WireError`; callers drop them and count.
 from __future__ import annotations
 
 import array
+import math
 from dataclasses import fields
 
 import numpy as np
+from builtin_interfaces.msg import Time
 
-from swarm_msgs.msg import (
-    Broadcast as BroadcastMsg,
-)
 from swarm_msgs.msg import (
     BroadcastBatch,
     CommandBatch,
@@ -24,6 +23,7 @@ from swarm_msgs.msg import (
 from swarm_msgs.msg import (
     LocalView as LocalViewMsg,
 )
+from swarm_robot import cdr
 from swarm_robot.local_view import Broadcast, Heard, LocalView
 
 TYPECODES = {"f": "d", "i": "i", "u": "I"}
@@ -31,6 +31,10 @@ TYPECODES = {"f": "d", "i": "i", "u": "I"}
 
 FIELD_DTYPES = {f.name: getattr(Broadcast.initial(1, 1), f.name).dtype for f in fields(Broadcast)}
 """numpy dtype of each Broadcast field, as the rules make them."""
+
+
+SEQUENCES = ("leader_hops", "leader_velocity", "leader_direction", "help")
+"""The Broadcast fields that are sequences (L or 2L per robot) in a Broadcast message."""
 
 
 class WireError(ValueError):
@@ -92,32 +96,6 @@ def broadcast_from_msg(msg: BroadcastBatch) -> tuple[np.ndarray, Broadcast]:
             shape
         )
     return ids, Broadcast(**columns)
-
-
-def broadcast_to_single(robot_id: int, b: Broadcast) -> BroadcastMsg:
-    """One robot's broadcast (a 1-row Broadcast) as a Broadcast message."""
-    msg = BroadcastMsg()
-    msg.id = int(robot_id)
-    for name, dtype in FIELD_DTYPES.items():
-        value = getattr(b, name)[0]
-        if row_shape(name, b.leaders) == ():
-            setattr(msg, name, value.item())
-        else:
-            setattr(msg, name, packed(value, dtype))
-    return msg
-
-
-def broadcast_from_single(msg: BroadcastMsg, leaders: int) -> Broadcast:
-    """A Broadcast message as a 1-row Broadcast; WireError if an array is off."""
-    columns = {}
-    for name, dtype in FIELD_DTYPES.items():
-        shape = (1, *row_shape(name, leaders))
-        value = getattr(msg, name)
-        if shape == (1,):
-            columns[name] = np.array([value], dtype=dtype)
-        else:
-            columns[name] = unpacked(value, dtype, int(np.prod(shape)), name).reshape(shape)
-    return Broadcast(**columns)
 
 
 def view_to_msg(
@@ -184,51 +162,6 @@ def view_from_msg(msg: LocalViewBatch, own: Broadcast) -> tuple[np.ndarray, Loca
     return ids, view
 
 
-def single_view_to_msg(robot_id: int, view: LocalView, stamp: object = None) -> LocalViewMsg:
-    """A 1-robot view (all links heard by robot 0) as a LocalView message."""
-    msg = LocalViewMsg()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.tick = int(view.tick)
-    msg.id = int(robot_id)
-    msg.odometry.linear.x, msg.odometry.linear.y = (float(v) for v in view.velocity[0])
-    msg.odometry.angular.z = float(view.omega[0])
-    msg.leader = int(view.leader[0])
-    msg.leader_command.x, msg.leader_command.y = (float(v) for v in view.leader_command[0])
-    msg.neighbour_ids = packed(view.neighbour_id, np.uint32)
-    msg.rel_x = packed(view.rel_pos[:, 0], np.float64)
-    msg.rel_y = packed(view.rel_pos[:, 1], np.float64)
-    msg.rel_heading = packed(view.rel_heading, np.float64)
-    broadcast_to_msg(view.neighbour_id, view.heard, msg.heard)
-    return msg
-
-
-def single_view_from_msg(msg: LocalViewMsg, own: Broadcast) -> LocalView:
-    """A LocalView message as a 1-robot LocalView."""
-    e = len(msg.neighbour_ids)
-    _, heard = broadcast_from_msg(msg.heard)
-    if len(heard) != e:
-        raise WireError(f"heard: {len(heard)} rows for {e} neighbours")
-    return LocalView(
-        velocity=np.array([[msg.odometry.linear.x, msg.odometry.linear.y]]),
-        omega=np.array([msg.odometry.angular.z]),
-        leader=np.array([msg.leader]),
-        leader_command=np.array([[msg.leader_command.x, msg.leader_command.y]]),
-        own=own,
-        edge_robot=np.zeros(e, np.int64),
-        neighbour_id=np.asarray(msg.neighbour_ids, dtype=np.int64),
-        rel_pos=np.column_stack(
-            (
-                unpacked(msg.rel_x, np.float64, e, "rel_x"),
-                unpacked(msg.rel_y, np.float64, e, "rel_y"),
-            )
-        ),
-        rel_heading=unpacked(msg.rel_heading, np.float64, e, "rel_heading"),
-        heard=heard,
-        tick=int(msg.tick),
-    )
-
-
 def commands_to_msg(
     tick: int, ids: np.ndarray, command: np.ndarray, b: Broadcast, stamp: object = None
 ) -> CommandBatch:
@@ -253,21 +186,177 @@ def commands_from_msg(msg: CommandBatch) -> tuple[np.ndarray, np.ndarray, Broadc
     return ids, command, b
 
 
-def single_command_to_msg(
-    tick: int, robot_id: int, command: np.ndarray, b: Broadcast, stamp: object = None
-) -> RobotCommand:
-    """One robot's decision (command (1, 2), 1-row Broadcast) as a RobotCommand."""
-    msg = RobotCommand()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.tick = int(tick)
-    msg.id = int(robot_id)
-    msg.cmd_vel.linear.x, msg.cmd_vel.linear.y = (float(v) for v in command[0])
-    msg.broadcast = broadcast_to_single(robot_id, b)
-    return msg
+def _row_size(name: str, leaders: int) -> int:
+    return math.prod(row_shape(name, leaders))
 
 
-def single_command_from_msg(msg: RobotCommand, leaders: int) -> tuple[int, np.ndarray, Broadcast]:
-    """(id, command (1, 2), 1-row Broadcast) from a RobotCommand."""
-    command = np.array([[msg.cmd_vel.linear.x, msg.cmd_vel.linear.y]])
-    return int(msg.id), command, broadcast_from_single(msg.broadcast, leaders)
+def _stamp(stamp: Time | None) -> dict[str, int]:
+    if stamp is None:
+        return {}
+    return {"header.stamp.sec": stamp.sec, "header.stamp.nanosec": stamp.nanosec}
+
+
+def view_tick(raw: bytes) -> int:
+    """The tick of a serialized LocalView; WireError if it is not one."""
+    try:
+        return int(cdr.peek(LocalViewMsg, raw, ("tick",))[0])
+    except ValueError as error:
+        raise WireError(f"LocalView: {error}") from error
+
+
+def robot_views_to_raw(ids: np.ndarray, view: LocalView, stamp: Time | None = None) -> list[bytes]:
+    """The serialized LocalView of robot ids[k], row k of `view` (links ascending by robot)."""
+    leaders = view.own.leaders
+    links = np.bincount(view.edge_robot, minlength=view.robots)
+    fields = {
+        **_stamp(stamp),
+        "tick": view.tick,
+        "id": ids,
+        "odometry.linear.x": view.velocity[:, 0],
+        "odometry.linear.y": view.velocity[:, 1],
+        "odometry.angular.z": view.omega,
+        "leader": view.leader,
+        "leader_command.x": view.leader_command[:, 0],
+        "leader_command.y": view.leader_command[:, 1],
+        "neighbour_ids": view.neighbour_id,
+        "rel_x": view.rel_pos[:, 0],
+        "rel_y": view.rel_pos[:, 1],
+        "rel_heading": view.rel_heading,
+        "heard.leaders": leaders,
+        "heard.id": view.neighbour_id,
+    }
+    lengths = {name: links for name in ("neighbour_ids", "rel_x", "rel_y", "rel_heading")}
+    lengths["heard.id"] = links
+    for name in FIELD_DTYPES:
+        fields[f"heard.{name}"] = getattr(view.heard, name).ravel()
+        lengths[f"heard.{name}"] = links * _row_size(name, leaders)
+    return cdr.encode(LocalViewMsg, view.robots, fields, lengths)
+
+
+def robot_views_from_raw(raws: list[bytes], leaders: int) -> tuple[cdr.Decoded, list[str]]:
+    """Serialized LocalViews decoded, and for each one what is wrong with it ("" if nothing):
+    not CDR, arrays that disagree with its neighbour count, broadcasts for other than
+    `leaders` leaders."""
+    d = cdr.decode(LocalViewMsg, raws)
+    links = d.lengths["neighbour_ids"]
+    errors = ["" if ok else "truncated or not CDR" for ok in d.ok.tolist()]
+    checks = [("heard.leaders", d.fields["heard.leaders"], leaders)]
+    checks += [(name, d.lengths[name], links) for name in ("rel_x", "rel_y", "rel_heading")]
+    checks += [
+        (f"heard.{name}", d.lengths[f"heard.{name}"], links * _row_size(name, leaders))
+        for name in ("id", *FIELD_DTYPES)
+    ]
+    for name, got, expected in checks:
+        expected = np.broadcast_to(expected, got.shape)
+        for k in np.flatnonzero(got != expected).tolist():
+            errors[k] = errors[k] or f"{name}: {got[k]}, expected {expected[k]}"
+    return d, errors
+
+
+def robot_views_batch(d: cdr.Decoded, own: Broadcast) -> LocalView:
+    """Decoded LocalViews (all well-formed, one tick) as one batch, robot k's from message
+    k; `own` are their last broadcasts."""
+    f = d.fields
+    links = d.lengths["neighbour_ids"]
+    e = int(links.sum())
+    heard = {
+        name: f[f"heard.{name}"].reshape(e, *row_shape(name, own.leaders)).astype(dtype, copy=False)
+        for name, dtype in FIELD_DTYPES.items()
+    }
+    return LocalView(
+        velocity=np.column_stack((f["odometry.linear.x"], f["odometry.linear.y"])),
+        omega=f["odometry.angular.z"],
+        leader=f["leader"].astype(np.int64),
+        leader_command=np.column_stack((f["leader_command.x"], f["leader_command.y"])),
+        own=own,
+        edge_robot=np.repeat(np.arange(links.size), links),
+        neighbour_id=f["neighbour_ids"].astype(np.int64),
+        rel_pos=np.column_stack((f["rel_x"], f["rel_y"])),
+        rel_heading=f["rel_heading"],
+        heard=Broadcast(**heard),
+        tick=int(f["tick"][0]),
+    )
+
+
+def robot_commands_to_raw(
+    tick: int, ids: np.ndarray, command: np.ndarray, b: Broadcast, stamp: Time | None = None
+) -> list[bytes]:
+    """The serialized RobotCommand of robot ids[k] for `tick`: command[k] (m/s, body frame)
+    and row k of `b`."""
+    n = len(ids)
+    fields = {
+        **_stamp(stamp),
+        "tick": tick,
+        "id": ids,
+        "cmd_vel.linear.x": command[:, 0],
+        "cmd_vel.linear.y": command[:, 1],
+        "broadcast.id": ids,
+    }
+    lengths = {}
+    for name in FIELD_DTYPES:
+        value = getattr(b, name)
+        fields[f"broadcast.{name}"] = value if value.ndim <= 1 else value.reshape(n, -1)
+        if name in SEQUENCES:
+            fields[f"broadcast.{name}"] = value.ravel()
+            lengths[f"broadcast.{name}"] = np.full(n, _row_size(name, b.leaders))
+    return cdr.encode(RobotCommand, n, fields, lengths)
+
+
+def command_sender(raw: bytes) -> tuple[int, int]:
+    """(tick, robot id) of a serialized RobotCommand; WireError if it is not one."""
+    try:
+        tick, robot = cdr.peek(RobotCommand, raw, ("tick", "id"))
+    except ValueError as error:
+        raise WireError(f"RobotCommand: {error}") from error
+    return int(tick), int(robot)
+
+
+def robot_commands_from_raw(
+    raws: list[bytes], leaders: int
+) -> tuple[np.ndarray, np.ndarray, Broadcast, list[str]]:
+    """(ids (n,), command (n, 2) m/s body frame, Broadcast, errors) of serialized
+    RobotCommands; errors[k] says what is wrong with message k ("" if nothing): its rows
+    are meaningless then."""
+    d = cdr.decode(RobotCommand, raws)
+    f, n = d.fields, len(raws)
+    errors = ["" if ok else "truncated or not CDR" for ok in d.ok.tolist()]
+    for name in SEQUENCES:
+        got = d.lengths[f"broadcast.{name}"]
+        for k in np.flatnonzero(got != _row_size(name, leaders)).tolist():
+            errors[k] = errors[k] or f"broadcast.{name}: {got[k]} values for {leaders} leaders"
+    if any(errors):
+        keep = [raw for raw, error in zip(raws, errors, strict=True) if not error]
+        ids, command, said, _ = (
+            robot_commands_from_raw(keep, leaders)
+            if keep
+            else (np.zeros(0, np.int64), np.zeros((0, 2)), Broadcast.initial(0, leaders), [])
+        )
+        return ids, command, said, errors
+    said = {}
+    for name, dtype in FIELD_DTYPES.items():
+        said[name] = f[f"broadcast.{name}"].reshape(n, *row_shape(name, leaders)).astype(dtype)
+    command = np.column_stack((f["cmd_vel.linear.x"], f["cmd_vel.linear.y"]))
+    return f["id"].astype(np.int64), command, Broadcast(**said), errors
+
+
+def warm_up(leaders: int) -> None:
+    """Encode and decode two made-up robots' views and commands, so that the codec's kernels
+    are compiled or loaded from numba's cache now and not at the first tick."""
+    own = Broadcast.initial(2, leaders)
+    pair = np.array([1, 0])
+    view = LocalView(
+        velocity=np.zeros((2, 2)),
+        omega=np.zeros(2),
+        leader=np.array([0, -1]),
+        leader_command=np.zeros((2, 2)),
+        own=own,
+        edge_robot=np.array([0, 1]),
+        neighbour_id=pair,
+        rel_pos=np.zeros((2, 2)),
+        rel_heading=np.zeros(2),
+        heard=Heard(own, pair),
+    )
+    ids = np.arange(2)
+    decoded, _ = robot_views_from_raw(robot_views_to_raw(ids, view), leaders)
+    robot_views_batch(decoded, own)
+    robot_commands_from_raw(robot_commands_to_raw(0, ids, np.zeros((2, 2)), own), leaders)

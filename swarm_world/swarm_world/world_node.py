@@ -12,7 +12,11 @@ ground truth on its domain before it starts ticking refuses to run (exit 1).
 
 Lockstep (default): tick k waits until every live robot answered tick k, or `step_timeout`
 passes (the missing answers count as lost messages). Real time: ticks at tick_rate Hz of wall
-time and applies the newest command of each robot, as a real radio would.
+time and applies the newest command of each robot, as a real radio would: a tick starts on
+the wall clock and ends when every live robot answered or its period is over; one that
+overruns still takes every answer already waiting, and a world more than a period behind
+starts the next tick at once, without catching up (it counts late ticks and the answers that
+missed their tick).
 """
 
 from __future__ import annotations
@@ -25,9 +29,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
 
@@ -115,6 +121,7 @@ class Host:
     ids: np.ndarray
     per_robot: bool
     publishers: dict[int, Publisher] = field(default_factory=dict)
+    commands: list[Subscription] = field(default_factory=list)
     last_heard: float = field(default_factory=time.monotonic)
     lost: bool = False
 
@@ -137,6 +144,7 @@ class WorldNode(Node):
         self.world = World(s, physics)
         self.broadcasts = Broadcast.initial(s.robots, s.leaders)
         self.medium = Medium(s)
+        wire.warm_up(s.leaders)
         self.commands = np.zeros((s.robots, 2))
         self.answered = np.zeros(s.robots, bool)
         self.silent = np.zeros(s.robots, bool)
@@ -147,6 +155,10 @@ class WorldNode(Node):
         self.stop_reason = ""
         self.lost_messages = 0
         self.run_token = self.options.run or secrets.token_hex(6)
+        self.late_ticks = 0
+        self.late_answers = 0
+        self.received = 0
+        self.robot_answers: dict[int, bytes] = {}
 
         self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
         self.truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH, topics.TRUTH)
@@ -194,8 +206,14 @@ class WorldNode(Node):
                 host.publishers[robot] = self.create_publisher(
                     wire.LocalViewMsg, topics.robot_views(robot), topics.STREAM
                 )
-                self.create_subscription(
-                    RobotCommand, topics.robot_command(robot), self.on_robot_command, topics.STREAM
+                host.commands.append(
+                    self.create_subscription(
+                        RobotCommand,
+                        topics.robot_command(robot),
+                        self.on_robot_command,
+                        topics.STREAM,
+                        raw=True,
+                    )
                 )
         else:
             host.publishers[-1] = self.create_publisher(
@@ -227,6 +245,7 @@ class WorldNode(Node):
             self.owner[int(ids[0])].last_heard = time.monotonic()
 
     def on_commands(self, msg: CommandBatch) -> None:
+        self.received += 1
         try:
             ids, command, said = wire.commands_from_msg(msg)
         except wire.WireError as error:
@@ -236,15 +255,38 @@ class WorldNode(Node):
             return
         self.accept(msg.tick, ids, command, said)
 
-    def on_robot_command(self, msg: RobotCommand) -> None:
+    def on_robot_command(self, raw: bytes) -> None:
+        """Keep a robot's answer (the newest, serialized) until the tick's answers are
+        accepted at once."""
+        self.received += 1
         try:
-            robot, command, said = wire.single_command_from_msg(msg, self.scenario.leaders)
+            tick, robot = wire.command_sender(raw)
         except wire.WireError as error:
             self.get_logger().warning(
                 f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
             )
             return
-        self.accept(msg.tick, np.array([robot]), command, said)
+        host = self.owner.get(robot)
+        if host is None or (self.mode == "lockstep" and tick != self.tick):
+            return
+        self.robot_answers[robot] = raw
+        self.answered[robot] = True
+        host.last_heard = time.monotonic()
+
+    def accept_robot_answers(self) -> None:
+        if not self.robot_answers:
+            return
+        senders, raws = list(self.robot_answers), list(self.robot_answers.values())
+        self.robot_answers.clear()
+        ids, command, said, errors = wire.robot_commands_from_raw(raws, self.scenario.leaders)
+        for robot, error in zip(senders, errors, strict=True):
+            if error:
+                self.answered[robot] = False
+                self.get_logger().warning(
+                    f"malformed RobotCommand from robot {robot} dropped: {error}",
+                    throttle_duration_sec=5.0,
+                )
+        self.accept(self.tick, ids, command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
         if msg.run != self.run_token:
@@ -273,9 +315,10 @@ class WorldNode(Node):
                 continue
             part = select(view, rows)
             if host.per_robot:
-                for k, robot in enumerate(ids[rows].tolist()):
-                    single = select(part, np.array([k]))
-                    host.publishers[robot].publish(wire.single_view_to_msg(robot, single, when))
+                robots = ids[rows]
+                views = wire.robot_views_to_raw(robots, part, when)
+                for robot, raw in zip(robots.tolist(), views, strict=True):
+                    host.publishers[robot].publish(raw)
             else:
                 senders, heard_row, heard = distinct_heard(part)
                 host.publishers[-1].publish(
@@ -317,13 +360,25 @@ class WorldNode(Node):
             msg.ids = wire.packed(ids, np.uint32)
             self.failures.publish(msg)
 
-    def wait_for_answers(
-        self, executor: SingleThreadedExecutor, live: np.ndarray, deadline: float
-    ) -> None:
+    def wait_for_answers(self, executor: Executor, live: np.ndarray, deadline: float) -> None:
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
-            if self.mode == "lockstep" and self.answered[live].all():
+            if self.answered[live].all():
                 return
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
+        self.drain(executor)
+
+    def idle_until(self, executor: Executor, when: float) -> None:
+        """Real time: the next tick starts on the wall clock, not when this one is done."""
+        while time.monotonic() < when and not self.stop_reason and rclpy.ok():
+            executor.spin_once(timeout_sec=max(0.0, min(0.05, when - time.monotonic())))
+
+    def drain(self, executor: Executor) -> None:
+        """Take the answers already waiting, even when the tick's time is up: a real-time
+        world behind its schedule must still hear its robots (or it loses them all)."""
+        received = -1
+        while received != self.received and not self.stop_reason and rclpy.ok():
+            received = self.received
+            executor.spin_once(timeout_sec=0.0)
 
     def drop_silent_hosts(self) -> None:
         """Robots of a process silent for robot_timeout fail (leaders keep being dragged)."""
@@ -342,23 +397,21 @@ class WorldNode(Node):
             self.publish_failures(np.sort(gone), "process_lost")
 
     def connected(self) -> bool:
-        """Every view publisher has its subscriber and every robot's command topic its
-        publisher, so that the first tick is not lost to DDS discovery."""
+        """Every view publisher has its subscriber and every robot's command subscription its
+        publisher (matched, not only known to the graph), so that the first tick is not lost
+        to DDS discovery."""
         views = all(
             pub.get_subscription_count() > 0
             for host in self.hosts.values()
             for pub in host.publishers.values()
         )
         commands = all(
-            self.count_publishers(topics.robot_command(robot)) > 0
-            for host in self.hosts.values()
-            if host.per_robot
-            for robot in host.ids.tolist()
+            sub.get_publisher_count() > 0 for host in self.hosts.values() for sub in host.commands
         )
         batches = any(not host.per_robot for host in self.hosts.values())
         return views and commands and (not batches or self.count_publishers(topics.COMMANDS) > 0)
 
-    def wait_for_listener(self, executor: SingleThreadedExecutor) -> None:
+    def wait_for_listener(self, executor: Executor) -> None:
         """Give the ground truth's subscribers (the evaluator) up to TRUTH_GRACE s to be
         matched, so that a slow DDS discovery on a loaded machine does not hide tick 0 and the
         first ticks from them; a world that nobody evaluates starts after that, with a warning."""
@@ -381,7 +434,7 @@ class WorldNode(Node):
                 "(give each run its own ROS_DOMAIN_ID)"
             )
 
-    def run(self, executor: SingleThreadedExecutor) -> None:
+    def run(self, executor: Executor) -> None:
         """Wait for every robot to be hosted, then tick until the run ends."""
         deadline = time.monotonic() + self.options.start_timeout
         while len(self.owner) < self.scenario.robots and rclpy.ok():
@@ -408,18 +461,24 @@ class WorldNode(Node):
         period = 1.0 / self.scenario.tick_rate
         next_tick = time.monotonic()
         while rclpy.ok() and not self.stop_reason:
+            if self.mode == "realtime":
+                self.idle_until(executor, next_tick)
             self.step_once(executor, period, next_tick)
             next_tick += period
+            if self.mode == "realtime" and time.monotonic() > next_tick + period:
+                self.late_ticks += 1
+                next_tick = time.monotonic()
             if self.world.tick > limit:
                 self.stop_reason = f"max_time {self.scenario.max_time} s reached"
             elif len(self.world.ids) == 0:
                 self.stop_reason = "no robot left"
         self.get_logger().info(
             f"stopped at tick {self.world.tick} (t = {self.world.time:.2f} s): {self.stop_reason}; "
-            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost"
+            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost; "
+            f"real time: {self.late_answers} answers late, {self.late_ticks} ticks late"
         )
 
-    def step_once(self, executor: SingleThreadedExecutor, period: float, next_tick: float) -> None:
+    def step_once(self, executor: Executor, period: float, next_tick: float) -> None:
         w = self.world
         self.tick = w.tick
         when = stamp(w.time)
@@ -437,10 +496,18 @@ class WorldNode(Node):
         self.wait_for_answers(executor, live, deadline)
         if self.stop_reason:
             return
+        self.accept_robot_answers()
         missing = live[~self.answered[live]]
         if self.mode == "lockstep" and missing.size:
             self.lost_messages += missing.size
+            self.get_logger().warning(
+                f"tick {self.tick}: no answer within step_timeout from {missing.size} robots "
+                f"({missing[:5].tolist()}...)",
+                throttle_duration_sec=5.0,
+            )
             self.commands[missing] = 0.0
+        elif missing.size:
+            self.late_answers += missing.size
         self.drop_silent_hosts()
         failed = w.step(self.commands[w.ids])
         self.publish_failures(failed, "random")
@@ -450,7 +517,7 @@ def main(argv: list[str] | None = None, physics: type = DiscPhysics) -> int:
     node = ros_params.start_node("world", argv, lambda: WorldNode(physics))
     if node is None:
         return 2
-    with ros_params.spinning(node) as executor:
+    with ros_params.spinning(node, executor=EventsExecutor()) as executor:
         try:
             node.run(executor)
         except (TimeoutError, SecondWorld) as error:
