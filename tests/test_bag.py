@@ -217,6 +217,58 @@ def test_truncated_file_recovers_its_complete_chunks(tmp_path):
     assert (bag / "cut_0.mcap.damaged").stat().st_size == len(data) // 2
 
 
+def truncated_bag(tmp_path: Path, name: str, file_name: str) -> tuple[Path, bytes]:
+    """Bag directory `name` holding the first half of a 200-message file as `file_name`."""
+    write_strings(tmp_path / "full", 200, chunk_size=1024)
+    data = (tmp_path / "full" / "full_0.mcap").read_bytes()[:-5000]
+    bag = tmp_path / name
+    bag.mkdir()
+    (bag / file_name).write_bytes(data)
+    return bag, data
+
+
+def recover_cli(*bags: Path) -> subprocess.CompletedProcess:
+    argv = ["swarm-bag-recover", *map(str, bags)]
+    return subprocess.run(argv, capture_output=True, text=True, timeout=60)
+
+
+def test_a_renamed_bag_is_found_from_its_directory(tmp_path):
+    bag, _ = truncated_bag(tmp_path, "renamed", "run_0.mcap")
+    done = recover_cli(bag)
+    assert done.returncode == 0, done.stderr
+    assert (bag / "run_0.mcap.damaged").is_file() and not (bag / "run_0.mcap").exists()
+    assert metadata(bag)["relative_file_paths"] == ["renamed_0.mcap"]
+    assert 0 < len(decoded(bag, "/chatter")) < 200
+
+
+def test_a_second_recovery_keeps_the_first_original(tmp_path):
+    bag, data = truncated_bag(tmp_path, "twice", "twice_0.mcap")
+    first, second = bagfile.recover(bag), bagfile.recover(bag)
+    assert not first.complete and second.complete and first.messages == second.messages
+    assert (bag / "twice_0.mcap.damaged").read_bytes() == data
+    assert (bag / "twice_0.mcap.damaged.1").is_file()
+    assert metadata(bag)["message_count"] == first.messages
+
+
+@pytest.mark.parametrize("content", [b"", b"\x89MCAP0\r\n", b"not a bag at all " * 100])
+def test_nothing_recoverable_exits_3_and_changes_nothing(tmp_path, content):
+    bag = tmp_path / "bad"
+    bag.mkdir()
+    (bag / "bad_0.mcap").write_bytes(content)
+    done = recover_cli(bag)
+    assert done.returncode == bagfile.EXIT_NOTHING_RECOVERABLE == 3, done.stderr
+    assert "no complete message in bad_0.mcap" in done.stderr
+    assert [p.name for p in bag.iterdir()] == ["bad_0.mcap"]
+    assert (bag / "bad_0.mcap").read_bytes() == content
+
+
+def test_a_directory_without_mcap_exits_1(tmp_path):
+    (tmp_path / "empty").mkdir()
+    done = recover_cli(tmp_path / "empty", tmp_path / "missing")
+    assert done.returncode == bagfile.EXIT_NO_BAG == 1
+    assert "no .mcap file" in done.stderr and "not a directory" in done.stderr
+
+
 def test_writer_refuses_a_used_directory(tmp_path):
     (tmp_path / "used").mkdir()
     (tmp_path / "used" / "file").write_text("x")

@@ -26,9 +26,11 @@ list, custom_data and ros_distro.
 Crash safety: the file is written unbuffered, so every chunk the MCAP writer has finished is
 in the operating system's hands at once, and the recorder finishes a chunk at least once per
 second (there is no fsync: a power cut may still lose what the OS had not written to disk).
-After a SIGKILL, `swarm-bag-recover DIR` rewrites the complete chunks of the truncated file
-into a valid bag and writes metadata.yaml; the damaged original is kept as
-`DIR_0.mcap.damaged`.
+After a SIGKILL, `swarm-bag-recover DIR` rewrites the complete chunks of the bag's MCAP files
+(every `*.mcap` in DIR, whatever a copy or rename made of their names) into a valid bag
+`DIR_0.mcap` and writes metadata.yaml; each original is kept as `<name>.damaged` (or
+`.damaged.1`, ... : an earlier one is never overwritten). A bag with not one complete message
+is left as it was and the tool exits 3; a directory without an MCAP file exits 1.
 """
 
 from __future__ import annotations
@@ -68,6 +70,10 @@ _TYPE_NAME = re.compile(r"^([a-zA-Z][a-zA-Z0-9_]*)/((?:msg|srv)/)?([a-zA-Z][a-zA
 
 class BagError(RuntimeError):
     """A bag cannot be written or recovered, or a message type is not installed."""
+
+
+class NothingRecoverable(BagError):
+    """A bag's files hold not one complete message (empty, garbage, or cut before a chunk)."""
 
 
 # --- message definitions -------------------------------------------------------------
@@ -322,6 +328,12 @@ class BagWriter:
             "ros_distro": os.environ.get("ROS_DISTRO", "jazzy"),
         }
 
+    def abandon(self) -> None:
+        """Close and delete the storage file without finishing it (no metadata.yaml)."""
+        self.closed = True
+        self._stream.close()
+        self.path.unlink()
+
     def close(self) -> None:
         """Write the rosbag2 metadata record, summary and footer, then metadata.yaml."""
         if self.closed:
@@ -362,10 +374,17 @@ class _Copier:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, int] = {}  # old channel id -> new
 
+    def next_file(self) -> None:
+        """Schema and channel ids are per file; topics (by name) are shared."""
+        self.schemas.clear()
+        self.channels.clear()
+
     def copy(self, record: object) -> None:
         if isinstance(record, Schema):
             self.schemas.setdefault(record.id, record)
-        elif isinstance(record, Channel) and record.id not in self.channels:
+        elif isinstance(record, Channel) and record.topic in self.out.topics:
+            self.channels[record.id] = self.out.topics[record.topic].channel_id
+        elif isinstance(record, Channel):
             schema = self.schemas[record.schema_id]
             self.channels[record.id] = self.out.add_topic(
                 record.topic,
@@ -399,29 +418,72 @@ def _copy_readable(stream: IO[bytes], copier: _Copier) -> tuple[int, bool]:
     return chunks, True
 
 
-def recover(directory: str | Path) -> Recovery:
-    """Rewrite the readable chunks of bag DIR's `DIR_0.mcap` into a valid bag.
+def storage_files(directory: Path) -> list[Path]:
+    """The MCAP files of bag DIR, whatever they are called (a renamed or copied bag keeps its
+    old file names); BagError if there is none."""
+    if not directory.is_dir():
+        raise BagError(f"{directory}: not a directory")
+    found = sorted(p for p in directory.glob("*.mcap") if p.is_file())
+    if not found:
+        raise BagError(f"{directory}: no .mcap file (not a bag directory?)")
+    return found
 
-    The original file is renamed to `DIR_0.mcap.damaged`; the new `DIR_0.mcap` holds every
-    message of the complete chunks with their channels, schemas, QoS and type hashes, and
-    metadata.yaml is written from it.
+
+def set_aside(path: Path) -> Path:
+    """Rename `path` to the first free `<name>.damaged`, `<name>.damaged.1`, ...: an earlier
+    original is never overwritten."""
+    for k in range(1000):
+        suffix = DAMAGED_SUFFIX if k == 0 else f"{DAMAGED_SUFFIX}.{k}"
+        target = path.with_name(path.name + suffix)
+        if not target.exists():
+            path.rename(target)
+            return target
+    raise BagError(f"{path}: too many {DAMAGED_SUFFIX} copies beside it")
+
+
+def recover(directory: str | Path) -> Recovery:
+    """Rewrite the readable chunks of every MCAP file of bag DIR into one valid bag.
+
+    Each original file is set aside as `<name>.damaged` (never overwriting an earlier one); the
+    new `DIR_0.mcap` holds every message of the complete chunks with their channels, schemas,
+    QoS and type hashes, and metadata.yaml is written from it. When not one message is
+    readable, the originals are put back, nothing else changes, and NothingRecoverable says
+    why.
     """
     directory = Path(directory)
-    path = directory / bag_file_name(directory)
-    damaged = path.with_name(path.name + DAMAGED_SUFFIX)
-    if not path.is_file():
-        raise BagError(f"{path}: no such file")
-    path.replace(damaged)
-    (directory / "metadata.yaml").unlink(missing_ok=True)
+    sources = storage_files(directory)
+    originals = {set_aside(path): path for path in sources}
+    metadata = directory / "metadata.yaml"
+    kept_metadata = set_aside(metadata) if metadata.is_file() else None
     out = BagWriter(directory, reuse=True)
-    with open(damaged, "rb") as stream:
-        chunks, complete = _copy_readable(stream, _Copier(out))
+    copier = _Copier(out)
+    chunks, complete = 0, True
+    for damaged in originals:
+        copier.next_file()
+        with open(damaged, "rb") as stream:
+            read, whole = _copy_readable(stream, copier)
+        chunks, complete = chunks + read, complete and whole
+    if out.message_count == 0:
+        out.abandon()
+        for damaged, path in originals.items():
+            damaged.rename(path)
+        if kept_metadata is not None:
+            kept_metadata.rename(metadata)
+        names = ", ".join(p.name for p in sources)
+        raise NothingRecoverable(f"{directory}: no complete message in {names}; left as it was")
     out.close()
     return Recovery(chunks, out.message_count, len(out.topics), complete)
 
 
+EXIT_NO_BAG = 1
+"""swarm-bag-recover: a directory without an MCAP file, or one that cannot be read or written."""
+EXIT_NOTHING_RECOVERABLE = 3
+"""swarm-bag-recover: a bag whose files hold not one complete message (empty or garbage)."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    """`swarm-bag-recover DIR...`: make bags readable again after a hard kill."""
+    """`swarm-bag-recover DIR...`: make bags readable again after a hard kill. Exit 0 when every
+    bag was recovered, 3 when one held nothing recoverable, 1 when one is not a bag."""
     parser = argparse.ArgumentParser(prog="swarm-bag-recover", description=main.__doc__)
     parser.add_argument("bags", nargs="+", type=Path, help="bag directories")
     args = parser.parse_args(argv)
@@ -429,14 +491,18 @@ def main(argv: list[str] | None = None) -> int:
     for bag in args.bags:
         try:
             result = recover(bag)
+        except NothingRecoverable as error:
+            print(f"swarm-bag-recover: {error}", file=sys.stderr)
+            status = max(status, EXIT_NOTHING_RECOVERABLE)
+            continue
         except (BagError, OSError) as error:
             print(f"swarm-bag-recover: {bag}: {error}", file=sys.stderr)
-            status = 1
+            status = max(status, EXIT_NO_BAG)
             continue
         state = "was complete" if result.complete else "was truncated"
         print(
             f"{bag}: {state}; kept {result.messages} messages on {result.topics} topics "
-            f"from {result.chunks} chunks (original: {bag_file_name(bag)}{DAMAGED_SUFFIX})"
+            f"from {result.chunks} chunks (originals set aside as *{DAMAGED_SUFFIX})"
         )
     return status
 
