@@ -12,13 +12,15 @@ from dataclasses import fields
 import numpy as np
 import psutil
 import pytest
+import rclpy
 from processes import ros_env, start, stop, wait_for_line
 
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_robot import controller, wire
+from swarm_msgs.msg import CommandBatch
+from swarm_robot import controller, topics, wire
 from swarm_robot.local_view import Broadcast
-from swarm_world.medium import distinct_heard
+from swarm_world.medium import distinct_heard, select
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -31,8 +33,10 @@ def small_run(
     mode: str = "lockstep",
     max_time: float = 60.0,
     timeouts: tuple[str, ...] = FAST_TIMEOUTS,
+    robot_leaders: tuple[int, int] = (3, 3),
 ):
-    """World, two robot processes of 20 robots each and the evaluator; their Popen objects."""
+    """World, two robot processes of 20 robots each (`robot_leaders` their leaders setting)
+    and the evaluator; their Popen objects."""
     common = ["-p", "robots:=40", "-p", "leaders:=3", "-p", f"max_time:={max_time}"]
     result = tmp_path / "result.json"
     procs = {
@@ -49,7 +53,7 @@ def small_run(
             env,
         ),
     }
-    for k, first in enumerate((0, 20)):
+    for k, (first, leaders) in enumerate(zip((0, 20), robot_leaders, strict=True)):
         procs[f"robots_{k}"] = start(
             f"robots_{k}",
             [
@@ -60,7 +64,7 @@ def small_run(
                 "-p",
                 "count:=20",
                 "-p",
-                "leaders:=3",
+                f"leaders:={leaders}",
                 "-p",
                 f"process_name:=r{k}",
                 "-p",
@@ -167,6 +171,75 @@ def test_launcher_names_the_dead_world_and_fails(tmp_path, ros_domain_id):
     assert "world exited with code -9" in err
 
 
+def batch(ids: list[int], leaders: int, speed: float) -> CommandBatch:
+    """A CommandBatch for robots `ids` made for `leaders` leaders, all driving at `speed`."""
+    command = np.tile([speed, 0.0], (len(ids), 1))
+    return wire.commands_to_msg(0, np.array(ids), command, Broadcast.initial(len(ids), leaders))
+
+
+def test_another_leader_count_is_dropped_with_a_warning_and_the_run_ends(
+    tmp_path, ros_domain_id, rclpy_context
+):
+    """r1 runs with leaders 5 in a 3-leader world, and an intruder publishes commands made for
+    4 leaders and commands of 1e6 m/s: no node crashes, each problem is logged naming the
+    sender, r1's robots are lost and the run ends with a result."""
+    procs, result = small_run(
+        tmp_path, ros_env(ros_domain_id), "realtime", max_time=30.0, robot_leaders=(3, 5)
+    )
+    node = rclpy.create_node("intruder", context=rclpy_context)
+    try:
+        publisher = node.create_publisher(CommandBatch, topics.COMMANDS, topics.STREAM)
+        wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
+        deadline = time.monotonic() + 30
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        for _ in range(20):
+            publisher.publish(batch([0, 1], leaders=4, speed=0.1))
+            publisher.publish(batch([25], leaders=3, speed=1e6))
+            time.sleep(0.05)
+        assert procs["evaluator"].wait(timeout=120) == 0
+        assert procs["robots_1"].wait(timeout=30) == 0, "r1 exits cleanly, it does not crash"
+        assert procs["world"].wait(timeout=30) == 0
+    finally:
+        node.destroy_node()
+        stop(list(procs.values()))
+    world_log = (tmp_path / "world.log").read_text()
+    r1_log = (tmp_path / "robots_1.log").read_text()
+    assert (
+        "malformed CommandBatch from robot process r0 (robots [0, 1]...) dropped: "
+        "4 leaders, expected 3" in world_log
+    )
+    assert world_log.count("malformed CommandBatch from robot process r0") == 1, "throttled"
+    assert world_log.count("robot 25: motion command above 1 m/s clamped") == 1
+    assert (
+        "malformed LocalViewBatch from /swarm/r1/views (published by /world) dropped: "
+        "3 leaders, expected 5" in r1_log
+    )
+    assert "robot process r1 silent" in world_log
+    assert json.loads(result.read_text())["robots"] == 40
+
+
+def test_decoding_refuses_another_leader_count():
+    """Every message that carries broadcasts, batch or single, names the mismatch."""
+    own3, own5 = Broadcast.initial(1, 3), Broadcast.initial(1, 5)
+    single = wire.single_command_to_msg(0, 7, np.zeros((1, 2)), own5)
+    with pytest.raises(wire.WireError, match="5 leaders, expected 3"):
+        wire.single_command_from_msg(single, 3)
+    with pytest.raises(wire.WireError, match="4 leaders, expected 3"):
+        wire.commands_from_msg(batch([0], leaders=4, speed=0.0), 3)
+    trial, _, recorded = lossy_trial()
+    trial.step()
+    sensing, view, _ = recorded[-1]
+    senders, heard_row, heard = distinct_heard(view)
+    msg = wire.view_to_msg(sensing.ids, view, senders, heard_row, heard)
+    with pytest.raises(wire.WireError, match="3 leaders, expected 5"):
+        wire.view_from_msg(msg, Broadcast.initial(sensing.ids.size, 5))
+    one = wire.single_view_to_msg(0, select(view, np.array([0])))
+    with pytest.raises(wire.WireError, match="3 leaders, expected 5"):
+        wire.single_view_from_msg(one, own5)
+    assert wire.single_view_from_msg(one, own3).heard.leaders == 3
+
+
 def test_noise_and_loss_keep_a_400_robot_swarm_working():
     scenario, params = load_trial(
         None,
@@ -267,6 +340,8 @@ def test_bad_commands_are_clamped_and_logged_once_per_robot(caplog):
     assert np.linalg.norm(trial.world.velocities, axis=1).max() <= 1.05 * scenario.max_speed
     warned = [r.getMessage() for r in caplog.records]
     assert sum("robot 3:" in m for m in warned) == 1 and sum("robot 4:" in m for m in warned) == 1
+    assert warned.count("robot 5: motion command above 1 m/s clamped") == 1
+    assert len(warned) == 3, "only the bad commands are logged"
 
 
 @pytest.mark.parametrize(

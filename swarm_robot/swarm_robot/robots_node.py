@@ -22,6 +22,7 @@ from rclpy.node import Node
 
 from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch, RobotCommand
 from swarm_robot import controller, ros_params, topics, wire
+from swarm_robot.drops import Drops
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
 from swarm_robot.params import STRATEGIES, ControllerParams
@@ -92,6 +93,15 @@ class Robots:
     def rows(self, ids: np.ndarray) -> np.ndarray:
         return np.array([self.row[int(robot)] for robot in ids.tolist()], np.int64)
 
+    def own(self, ids: object) -> Broadcast:
+        """The last broadcasts of robots `ids` (a message's id field); WireError if one is not
+        hosted here."""
+        ids = np.asarray(ids, dtype=np.int64)
+        foreign = [int(robot) for robot in ids.tolist() if int(robot) not in self.row]
+        if foreign:
+            raise wire.WireError(f"robots {foreign[:5]} are not hosted here")
+        return self.memory.take(self.rows(ids))
+
 
 class RobotsNode(Node):
     """The process's main node: parameters, the join announcement, and batch mode."""
@@ -108,6 +118,7 @@ class RobotsNode(Node):
         first, count = o.first_id, o.count
         self.robots = Robots(np.arange(first, first + count), self.leaders, self.params)
         self.last_heard: float | None = None
+        self.drops = Drops(self)
         self.commands = self.create_publisher(CommandBatch, topics.COMMANDS, topics.STREAM)
         self.join = self.create_publisher(Join, topics.JOIN, topics.latched())
         if self.mode == "batch":
@@ -142,15 +153,14 @@ class RobotsNode(Node):
 
     def on_views(self, msg: LocalViewBatch) -> None:
         self.heard_world()
-        try:
-            ids = np.asarray(msg.ids, dtype=np.int64)
-            rows = self.robots.rows(ids)
-            ids, view = wire.view_from_msg(msg, self.robots.memory.take(rows))
-        except (wire.WireError, KeyError) as error:
-            self.get_logger().warning(
-                f"malformed LocalViewBatch dropped: {error}", throttle_duration_sec=5.0
-            )
+        decoded = self.drops.decode(
+            "LocalViewBatch",
+            lambda: self.drops.publishers(topics.batch_views(self.process)),
+            lambda: wire.view_from_msg(msg, self.robots.own(msg.ids)),
+        )
+        if decoded is None:
             return
+        ids, view = decoded
         decision = self.robots.decide(ids, view)
         self.commands.publish(
             wire.commands_to_msg(
@@ -177,12 +187,12 @@ class RobotNode(Node):
     def on_view(self, msg: wire.LocalViewMsg) -> None:
         self.host.heard_world()
         ids = np.array([self.robot])
-        try:
-            view = wire.single_view_from_msg(msg, self.robots.memory.take(self.robots.rows(ids)))
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed LocalView dropped: {error}", throttle_duration_sec=5.0
-            )
+        view = self.host.drops.decode(
+            "LocalView",
+            lambda: self.host.drops.publishers(topics.robot_views(self.robot)),
+            lambda: wire.single_view_from_msg(msg, self.robots.own(ids)),
+        )
+        if view is None:
             return
         decision = self.robots.decide(ids, view)
         self.command.publish(

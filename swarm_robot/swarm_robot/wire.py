@@ -2,7 +2,8 @@
 
 One place knows the wire layout: per-robot rows flattened row-major, with the row width of
 each Broadcast field (1, 2, L or 2L). Robot nodes, world nodes and the recorder all convert
-here. Malformed messages raise `WireError`; callers drop them and count.
+here. Malformed messages raise `WireError` (wrong lengths, indices out of range, or another
+leader count than the receiver's); callers drop them (swarm_robot.drops).
 """
 
 from __future__ import annotations
@@ -81,10 +82,18 @@ def broadcast_to_msg(
     return msg
 
 
-def broadcast_from_msg(msg: BroadcastBatch) -> tuple[np.ndarray, Broadcast]:
-    """(ids (n,), Broadcast) from a BroadcastBatch; WireError if an array is off."""
+def check_leaders(sent: int, leaders: int) -> None:
+    """WireError unless a message made for `sent` leaders meets a receiver of `leaders`."""
+    if sent != leaders:
+        raise WireError(f"{sent} leaders, expected {leaders} (another leaders setting?)")
+
+
+def broadcast_from_msg(msg: BroadcastBatch, leaders: int) -> tuple[np.ndarray, Broadcast]:
+    """(ids (n,), Broadcast) from a BroadcastBatch for `leaders` leaders; WireError if an
+    array is off or the message has another leader count."""
+    check_leaders(int(msg.leaders), leaders)
     ids = np.asarray(msg.id, dtype=np.int64)
-    n, leaders = ids.size, int(msg.leaders)
+    n = ids.size
     columns = {}
     for name, dtype in FIELD_DTYPES.items():
         shape = (n, *row_shape(name, leaders))
@@ -108,7 +117,9 @@ def broadcast_to_single(robot_id: int, b: Broadcast) -> BroadcastMsg:
 
 
 def broadcast_from_single(msg: BroadcastMsg, leaders: int) -> Broadcast:
-    """A Broadcast message as a 1-row Broadcast; WireError if an array is off."""
+    """A Broadcast message as a 1-row Broadcast; WireError if an array is off or it was made
+    for another leader count."""
+    check_leaders(len(msg.leader_hops), leaders)
     columns = {}
     for name, dtype in FIELD_DTYPES.items():
         shape = (1, *row_shape(name, leaders))
@@ -154,7 +165,7 @@ def view_from_msg(msg: LocalViewBatch, own: Broadcast) -> tuple[np.ndarray, Loca
     ids = np.asarray(msg.ids, dtype=np.int64)
     b = ids.size
     e = len(msg.neighbour_ids)
-    _, heard = broadcast_from_msg(msg.heard)
+    _, heard = broadcast_from_msg(msg.heard, own.leaders)
     heard_row = unpacked(msg.heard_row, np.uint32, e, "heard_row").astype(np.int64)
     edge_robot = unpacked(msg.edge_robot, np.uint32, e, "edge_robot").astype(np.int64)
     if e and (
@@ -206,7 +217,7 @@ def single_view_to_msg(robot_id: int, view: LocalView, stamp: object = None) -> 
 def single_view_from_msg(msg: LocalViewMsg, own: Broadcast) -> LocalView:
     """A LocalView message as a 1-robot LocalView."""
     e = len(msg.neighbour_ids)
-    _, heard = broadcast_from_msg(msg.heard)
+    _, heard = broadcast_from_msg(msg.heard, own.leaders)
     if len(heard) != e:
         raise WireError(f"heard: {len(heard)} rows for {e} neighbours")
     return LocalView(
@@ -243,11 +254,11 @@ def commands_to_msg(
     return msg
 
 
-def commands_from_msg(msg: CommandBatch) -> tuple[np.ndarray, np.ndarray, Broadcast]:
+def commands_from_msg(msg: CommandBatch, leaders: int) -> tuple[np.ndarray, np.ndarray, Broadcast]:
     """(ids (n,), command (n, 2) m/s body frame, Broadcast) from a CommandBatch."""
     ids = np.asarray(msg.ids, dtype=np.int64)
     command = unpacked(msg.cmd_vel, np.float64, 2 * ids.size, "cmd_vel").reshape(-1, 2)
-    sent, b = broadcast_from_msg(msg.broadcast)
+    sent, b = broadcast_from_msg(msg.broadcast, leaders)
     if not np.array_equal(sent, ids):
         raise WireError("broadcast ids differ from command ids")
     return ids, command, b

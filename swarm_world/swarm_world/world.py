@@ -4,7 +4,8 @@ World frame: x, y in m, headings in rad from +x, counter-clockwise. Body frame o
 x forward, y left. Robots ``0..L-1`` are the leaders; ids are global and never reused.
 
 One tick (``step``), for the live robots in id order:
-1. sanitise the desired motion vectors (non-finite rows -> 0, norms capped at max_speed);
+1. sanitise the desired motion vectors (non-finite rows -> 0, norms capped at max_speed;
+   each logged once per robot id);
 2. differential-drive kinematics (``kinematics.drive``) for every robot except, after
    warm-up, the leaders; applied motion = motor state x per-tick wheel-noise factors;
 3. after warm-up the leaders get their trajectory velocity (capped at ``leader_speed``)
@@ -113,7 +114,7 @@ class World:
         self.leader_ids = np.arange(s.leaders, dtype=np.int64)
         self._speed = np.zeros(s.robots)  # motor state per global id, m/s
         self._turn = np.zeros(s.robots)  # motor state per global id, rad/s
-        self._warned: set[int] = set()
+        self._warned: set[tuple[int, str]] = set()
         self._leader_start: FloatArray | None = None
         self.true_links: tuple[IntArray, IntArray] = (np.zeros(0, np.int64),) * 2
         self.neighbours = NeighbourTable(s.neighbour_timeout)
@@ -227,19 +228,25 @@ class World:
         return rel_pos, rel_heading
 
     def _sanitise(self, commands: FloatArray) -> FloatArray:
-        """(m, 2) commands with non-finite rows zeroed (logged once per id), norm <= max_speed."""
+        """(m, 2) commands with non-finite rows zeroed and norms capped at max_speed, each
+        logged once per robot id."""
         cmd = np.array(commands, dtype=np.float64)
         if cmd.shape != (len(self.ids), 2):
             raise ValueError(f"commands: expected shape {(len(self.ids), 2)}, got {cmd.shape}")
         bad = ~np.isfinite(cmd).all(axis=1)
-        for robot in self.ids[bad].tolist():
-            if robot not in self._warned:
-                self._warned.add(robot)
-                _log.warning("robot %d: non-finite motion command replaced by zero", robot)
+        self._warn_once(bad, "non-finite motion command replaced by zero")
         cmd[bad] = 0.0
         norm = np.hypot(cmd[:, 0], cmd[:, 1])
         cap = self.scenario.max_speed
+        self._warn_once(norm > cap * (1.0 + 1e-9), f"motion command above {cap:g} m/s clamped")
         return cmd * np.minimum(1.0, cap / np.maximum(norm, 1e-300))[:, None]
+
+    def _warn_once(self, rows: np.ndarray, problem: str) -> None:
+        """Log `problem` for the robots of the live rows `rows` not yet warned about it."""
+        for robot in self.ids[rows].tolist():
+            if (robot, problem) not in self._warned:
+                self._warned.add((robot, problem))
+                _log.warning("robot %d: %s", robot, problem)
 
     def step(self, commands: FloatArray) -> IntArray:
         """Advance one tick under ``commands`` (m, 2), the desired motion vectors of the live

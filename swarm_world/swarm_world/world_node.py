@@ -8,7 +8,9 @@ contract a bridge to real robots implements.
 
 Lockstep (default): tick k waits until every live robot answered tick k, or `step_timeout`
 passes (the missing answers count as lost messages). Real time: ticks at tick_rate Hz of wall
-time and applies the newest command of each robot, as a real radio would.
+time and applies the newest command of each robot, as a real radio would (swarm_world.timing).
+Malformed commands, or ones made for another leader count, are dropped with a throttled
+warning naming the claimed sender (swarm_robot.drops).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from swarm_msgs.msg import (
     RobotCommand,
 )
 from swarm_robot import ros_params, topics, wire
+from swarm_robot.drops import Drops
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.schema import Limit, Schema
 from swarm_world.markers import swarm_markers
@@ -42,9 +45,10 @@ from swarm_world.medium import Medium, distinct_heard, select
 from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
 from swarm_world.scenario import Scenario
+from swarm_world.timing import TIMINGS, Lockstep, RealTime
 from swarm_world.world import World
 
-MODES = ("lockstep", "realtime")
+MODES = tuple(TIMINGS)
 
 TRUTH_GRACE = 10.0
 """s the world waits before tick 0 for its ground truth to have a subscriber (the evaluator)."""
@@ -135,6 +139,7 @@ class WorldNode(Node):
         self.tick = 0
         self.stop_reason = ""
         self.lost_messages = 0
+        self.drops = Drops(self)
 
         self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
         self.truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH, topics.TRUTH)
@@ -147,7 +152,7 @@ class WorldNode(Node):
         )
         self.get_logger().info(
             f"world: {s.robots} robots, {s.leaders} leaders, failure rate {s.failure_rate}/s, "
-            f"seed {s.seed}, {self.mode}; waiting for robot processes on {topics.JOIN}"
+            f"seed {s.seed}, {self.timing.name}; waiting for robot processes on {topics.JOIN}"
         )
 
     def set_options(self, options: WorldOptions) -> None:
@@ -155,8 +160,8 @@ class WorldNode(Node):
         self.get_logger().info(f"options now {options}")
 
     @property
-    def mode(self) -> str:
-        return self.options.mode
+    def timing(self) -> Lockstep | RealTime:
+        return TIMINGS[self.options.mode]
 
     # --- robot processes -------------------------------------------------------------
 
@@ -198,7 +203,7 @@ class WorldNode(Node):
     def accept(self, tick: int, ids: np.ndarray, command: np.ndarray, said: Broadcast) -> None:
         """Store the answers of robots `ids` to `tick` (late answers only in real time); those
         of robots not hosted here or no longer alive are dropped."""
-        if self.mode == "lockstep" and tick != self.tick:
+        if not self.timing.takes(tick, self.tick):
             return
         inside = ids < self.scenario.robots
         safe = np.where(inside, ids, 0)
@@ -211,25 +216,32 @@ class WorldNode(Node):
         if ids.size:
             self.owner[int(ids[0])].last_heard = time.monotonic()
 
+    def sender(self, ids: object) -> str:
+        """Who a message claims to come from: the processes hosting robots `ids`."""
+        robots = np.asarray(ids, dtype=np.int64).tolist()
+        names = sorted({self.owner[robot].name for robot in robots if robot in self.owner})
+        if names:
+            return f"robot process {', '.join(names)} (robots {robots[:5]}...)"
+        return f"a publisher of robots {robots[:5]}, which no process hosts"
+
     def on_commands(self, msg: CommandBatch) -> None:
-        try:
-            ids, command, said = wire.commands_from_msg(msg)
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed CommandBatch dropped: {error}", throttle_duration_sec=5.0
-            )
-            return
-        self.accept(msg.tick, ids, command, said)
+        decoded = self.drops.decode(
+            "CommandBatch",
+            lambda: self.sender(msg.ids),
+            lambda: wire.commands_from_msg(msg, self.scenario.leaders),
+        )
+        if decoded is not None:
+            self.accept(msg.tick, *decoded)
 
     def on_robot_command(self, msg: RobotCommand) -> None:
-        try:
-            robot, command, said = wire.single_command_from_msg(msg, self.scenario.leaders)
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
-            )
-            return
-        self.accept(msg.tick, np.array([robot]), command, said)
+        decoded = self.drops.decode(
+            "RobotCommand",
+            lambda: self.sender([msg.id]),
+            lambda: wire.single_command_from_msg(msg, self.scenario.leaders),
+        )
+        if decoded is not None:
+            robot, command, said = decoded
+            self.accept(msg.tick, np.array([robot]), command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
         if not self.stop_reason:
@@ -299,7 +311,7 @@ class WorldNode(Node):
         self, executor: SingleThreadedExecutor, live: np.ndarray, deadline: float
     ) -> None:
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
-            if self.mode == "lockstep" and self.answered[live].all():
+            if self.timing.complete(self.answered[live]):
                 return
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
 
@@ -394,19 +406,12 @@ class WorldNode(Node):
         view = self.medium.views(sensing, self.broadcasts, self.tick)
         self.answered[:] = False
         self.publish_views(view, sensing.ids, when)
-        deadline = (
-            time.monotonic() + self.options.step_timeout
-            if self.mode == "lockstep"
-            else next_tick + period
-        )
+        deadline = self.timing.deadline(self.options.step_timeout, next_tick, period)
         live = sensing.ids[~self.silent[sensing.ids]]
         self.wait_for_answers(executor, live, deadline)
         if self.stop_reason:
             return
-        missing = live[~self.answered[live]]
-        if self.mode == "lockstep" and missing.size:
-            self.lost_messages += missing.size
-            self.commands[missing] = 0.0
+        self.lost_messages += self.timing.unanswered(self.commands, live[~self.answered[live]])
         self.drop_silent_hosts()
         failed = w.step(self.commands[w.ids])
         self.publish_failures(failed, "random")
