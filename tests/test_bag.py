@@ -436,6 +436,25 @@ def test_sigkill_keeps_complete_chunks_and_recovers(run, tmp_path):
     assert counts[topics.GROUND_TRUTH] == len(kept)
 
 
+def test_all_topics_records_every_topic_from_tick_0(tmp_path, ros_domain_id):
+    """Through swarm-launch with all_topics: the views topics appear only when the robot
+    processes join, yet each topic's first recorded message is that of tick 0 (a 1 s graph
+    poll recorded /swarm/robots_1/views from tick 46)."""
+    bag = tmp_path / "bag"
+    domain = module_domain(ros_domain_id, DOMAIN_OFFSET + 1)
+    argv = ["swarm-launch", "--robots", "36", "--leaders", "3", "--max-time", "4"]
+    argv += ["--bag", str(bag), "--set", "all_topics=true", "--log-dir", str(tmp_path / "logs")]
+    done = subprocess.run(
+        [*argv, "--domain-id", str(domain)], capture_output=True, text=True, timeout=110
+    )
+    assert done.returncode == 0, done.stderr
+    late = [topics.batch_views("robots_0"), topics.batch_views("robots_1"), topics.COMMANDS]
+    for topic in (*late, topics.GROUND_TRUTH):
+        assert decoded(bag, topic)[0][1].tick == 0, topic
+    clock = decoded(bag, "/clock")[0][1].clock
+    assert (clock.sec, clock.nanosec) == (0, 0)
+
+
 # --- viewing -------------------------------------------------------------------------
 
 LAYOUT = Path(__file__).resolve().parents[1] / "docs" / "foxglove_layout.json"

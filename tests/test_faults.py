@@ -6,6 +6,7 @@ import json
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import fields
 
@@ -14,10 +15,11 @@ import psutil
 import pytest
 import rclpy
 from processes import ros_env, start, stop, wait_for_line
+from rclpy.executors import SingleThreadedExecutor
 
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_msgs.msg import CommandBatch
+from swarm_msgs.msg import CommandBatch, LocalViewBatch
 from swarm_robot import controller, topics, wire
 from swarm_robot.local_view import Broadcast
 from swarm_world.medium import distinct_heard, select
@@ -217,6 +219,77 @@ def test_another_leader_count_is_dropped_with_a_warning_and_the_run_ends(
     )
     assert "robot process r1 silent" in world_log
     assert json.loads(result.read_text())["robots"] == 40
+
+
+class Flood:
+    """A node publishing on r1's views topic at `rate` msg/s: copies of the world's newest view
+    to r1 alternating with empty views, from a thread of its own."""
+
+    def __init__(self, context, rate: float) -> None:
+        self.node = rclpy.create_node("intruder", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.topic = topics.batch_views("r1")
+        self.publisher = self.node.create_publisher(LocalViewBatch, self.topic, topics.STREAM)
+        self.newest = LocalViewBatch()
+        self.newest.heard.leaders = 3
+        self.node.create_subscription(LocalViewBatch, self.topic, self.copy, topics.STREAM)
+        self.rate, self.sent, self.seconds = rate, 0, 0.0
+        self.running = threading.Event()
+        self.thread = threading.Thread(target=self.flood, daemon=True)
+
+    def copy(self, msg: LocalViewBatch) -> None:
+        if len(msg.ids):
+            self.newest = msg
+
+    def flood(self) -> None:
+        empty = LocalViewBatch()
+        empty.heard.leaders = 3
+        start = time.monotonic()
+        while self.running.is_set():
+            self.executor.spin_once(timeout_sec=0.0)
+            self.publisher.publish(self.newest if self.sent % 2 else empty)
+            self.sent += 1
+            self.seconds = time.monotonic() - start
+            time.sleep(max(0.0, self.sent / self.rate - self.seconds))
+
+    def __enter__(self) -> Flood:
+        self.running.set()
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.running.clear()
+        self.thread.join(timeout=10)
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def test_a_flooded_views_topic_costs_in_proportion(tmp_path, ros_domain_id, rclpy_context):
+    """1,000 msg/s of replayed and empty views on r1's topic: the lockstep run loses no answer,
+    ends as the headless engine does, and runs at more than 10 ticks/s (0.02x real time,
+    1.2 ticks/s, before the robots dropped stale views unread)."""
+    procs, result = small_run(tmp_path, ros_env(ros_domain_id), timeouts=())
+    try:
+        with Flood(rclpy_context, rate=1000.0) as flood:
+            assert procs["evaluator"].wait(timeout=240) == 0
+        assert procs["world"].wait(timeout=30) == 0
+    finally:
+        stop(list(procs.values()))
+    scenario, params = load_trial(None, robots=40, leaders=3, max_time=60.0)
+    reference = Trial(scenario, params).run()
+    outcome = json.loads(result.read_text())
+    world_log = (tmp_path / "world.log").read_text()
+    r1_log = (tmp_path / "robots_1.log").read_text()
+    print(f"flood {flood.sent / flood.seconds:.0f} msg/s, run {outcome['steps_per_s']:.1f} ticks/s")
+    assert flood.sent / flood.seconds > 500
+    assert ", 0 answers lost" in world_log
+    assert outcome["steps"] == reference.steps
+    assert outcome["steiner_length"] == pytest.approx(reference.steiner_length, abs=1e-9)
+    assert outcome["steps_per_s"] > 10.0
+    assert "stale LocalViewBatch from /swarm/r1/views (published by /intruder, /world)" in r1_log
+    assert "malformed LocalViewBatch from /swarm/r1/views" in r1_log
+    assert "no robots" in r1_log
 
 
 def test_decoding_refuses_another_leader_count():

@@ -13,9 +13,12 @@ and commands.
 A topic is subscribed once a publisher of it is discovered, like rosbag2 does: reliable if
 all its publishers are, transient local if all are (so latched failure events and the
 disconnection report are never missed), with a deep queue. The graph is checked every 0.1 s
-while one of `topics` is still missing, then every second. Start the recorder before the
-robot processes (the world only ticks once they joined) and it sees the run from tick 0; it
-logs `recording <topic>` for each subscription. Subscriptions are raw: the CDR bytes go to
+while one of `topics` is still missing, and always with `all_topics`. Start the recorder
+before the robot processes (the world only ticks once they joined) and it sees the run from
+tick 0; it logs `recording <topic>` for each subscription. With `all_topics` it subscribes to
+the robots' commands, and a world then waits before tick 0 until the recorder subscribes to
+every topic the world publishes (the views topics appear only when robot processes join), so
+every topic's first recorded message is that of tick 0. Subscriptions are raw: the CDR bytes go to
 the file without deserialization. Its timers run on the steady clock, whatever
 use_sim_time says.
 
@@ -66,8 +69,8 @@ DEFAULT_TOPICS = [
 ]
 QUEUE_DEPTH = 1000
 """Messages the middleware keeps per topic while the recorder is busy."""
-DISCOVERY_PERIOD = 1.0  # s, between graph checks once the requested topics are recorded
-PENDING_PERIOD = 0.1  # s, between graph checks while a requested topic is still missing
+DISCOVERY_PERIOD = 0.1
+"""s between graph checks (while a requested topic is missing, or always with all_topics)."""
 
 
 @dataclass(frozen=True)
@@ -136,9 +139,8 @@ class RecorderNode(Node):
         except (BagError, OSError) as error:
             raise ConfigError("bag", str(error)) from error
         self.skipped: set[str] = set()
-        self.last_discovery = -DISCOVERY_PERIOD
         wall = Clock(clock_type=ClockType.STEADY_TIME)  # whatever use_sim_time says
-        self.create_timer(PENDING_PERIOD, self.poll, clock=wall)
+        self.create_timer(DISCOVERY_PERIOD, self.poll, clock=wall)
         self.create_timer(flush_period, self.bag.flush, clock=wall)
         self.get_logger().info(
             f"recorder: {'all topics' if self.all_topics else ', '.join(sorted(self.wanted))} "
@@ -147,11 +149,8 @@ class RecorderNode(Node):
         self.poll()
 
     def poll(self) -> None:
-        """Check the graph now while a requested topic is missing, else once a period."""
-        now = time.monotonic()
-        pending = not self.wanted <= set(self.bag.topics) | self.skipped
-        if pending or now - self.last_discovery >= DISCOVERY_PERIOD:
-            self.last_discovery = now
+        """Check the graph while a requested topic is missing, or always with all_topics."""
+        if self.all_topics or not self.wanted <= set(self.bag.topics) | self.skipped:
             self.discover()
 
     def is_wanted(self, name: str) -> bool:

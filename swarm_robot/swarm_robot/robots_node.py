@@ -22,7 +22,7 @@ from rclpy.node import Node
 
 from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch, RobotCommand
 from swarm_robot import controller, ros_params, topics, wire
-from swarm_robot.drops import Drops
+from swarm_robot.drops import Drops, Freshness
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
 from swarm_robot.params import STRATEGIES, ControllerParams
@@ -119,11 +119,12 @@ class RobotsNode(Node):
         self.robots = Robots(np.arange(first, first + count), self.leaders, self.params)
         self.last_heard: float | None = None
         self.drops = Drops(self)
+        self.freshness = Freshness()
         self.commands = self.create_publisher(CommandBatch, topics.COMMANDS, topics.STREAM)
         self.join = self.create_publisher(Join, topics.JOIN, topics.latched())
         if self.mode == "batch":
             self.create_subscription(
-                LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.STREAM
+                LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.INBOX
             )
         controller.warm_up(self.leaders, self.params)
         self.announce()
@@ -153,13 +154,19 @@ class RobotsNode(Node):
 
     def on_views(self, msg: LocalViewBatch) -> None:
         self.heard_world()
+        topic = topics.batch_views(self.process)
+        if self.freshness.stale(msg.tick):
+            self.drops.drop("stale LocalViewBatch", topic, f"tick {msg.tick} answered", topic)
+            return
         decoded = self.drops.decode(
             "LocalViewBatch",
-            lambda: self.drops.publishers(topics.batch_views(self.process)),
+            lambda: topic,
             lambda: wire.view_from_msg(msg, self.robots.own(msg.ids)),
+            topic,
         )
         if decoded is None:
             return
+        self.freshness.answered(msg.tick)
         ids, view = decoded
         decision = self.robots.decide(ids, view)
         self.commands.publish(
@@ -177,23 +184,29 @@ class RobotNode(Node):
         self.robot = robot
         self.robots = robots
         self.host = host
+        self.freshness = Freshness()
         self.command = self.create_publisher(
             RobotCommand, topics.robot_command(robot), topics.STREAM
         )
         self.create_subscription(
-            wire.LocalViewMsg, topics.robot_views(robot), self.on_view, topics.STREAM
+            wire.LocalViewMsg, topics.robot_views(robot), self.on_view, topics.INBOX
         )
 
     def on_view(self, msg: wire.LocalViewMsg) -> None:
         self.host.heard_world()
-        ids = np.array([self.robot])
+        ids, topic = np.array([self.robot]), topics.robot_views(self.robot)
+        if self.freshness.stale(msg.tick):
+            self.host.drops.drop("stale LocalView", topic, f"tick {msg.tick} answered", topic)
+            return
         view = self.host.drops.decode(
             "LocalView",
-            lambda: self.host.drops.publishers(topics.robot_views(self.robot)),
+            lambda: topic,
             lambda: wire.single_view_from_msg(msg, self.robots.own(ids)),
+            topic,
         )
         if view is None:
             return
+        self.freshness.answered(msg.tick)
         decision = self.robots.decide(ids, view)
         self.command.publish(
             wire.single_command_to_msg(

@@ -11,8 +11,9 @@
     /swarm/markers              visualization_msgs/MarkerArray  world -> RViz / Foxglove
     /clock                      rosgraph_msgs/Clock          world -> everyone (use_sim_time)
 
-All are reliable; views and commands keep a short history (a lockstep world waits for every
-answer), ground truth a long one (the evaluator must see every tick).
+All are reliable; views and commands keep a short history on the publisher (a lockstep
+world waits for every answer) and a deeper one on the subscriber (INBOX, against floods),
+ground truth a long one (the evaluator must see every tick).
 """
 
 from __future__ import annotations
@@ -60,7 +61,13 @@ def latched(depth: int = 100) -> QoSProfile:
 
 
 STREAM = reliable(10)
-"""Views and commands."""
+"""Views and commands (publishers)."""
+
+INBOX = reliable(200)
+"""Subscriptions to views and commands: anyone on the domain can publish on them, and a
+subscription's history is shared by all its publishers, so it is deep enough that a flood of
+cheaply dropped messages (swarm_robot.drops) does not push the one real message of a tick out
+before the callback reaches it."""
 
 TRUTH = reliable(1000)
 """Ground truth and failure events."""

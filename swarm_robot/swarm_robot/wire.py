@@ -164,6 +164,8 @@ def view_from_msg(msg: LocalViewBatch, own: Broadcast) -> tuple[np.ndarray, Loca
     """(ids (B,), LocalView) from a LocalViewBatch; `own` is the robots' own last broadcast."""
     ids = np.asarray(msg.ids, dtype=np.int64)
     b = ids.size
+    if b == 0:
+        raise WireError("no robots")
     e = len(msg.neighbour_ids)
     _, heard = broadcast_from_msg(msg.heard, own.leaders)
     heard_row = unpacked(msg.heard_row, np.uint32, e, "heard_row").astype(np.int64)

@@ -1,7 +1,8 @@
 """How a world's tick meets the robots' answers: lockstep or real time.
 
-Lockstep: tick k waits until every live robot answered tick k, or `step_timeout` passes; the
-missing answers count as lost messages and those robots stand still. Real time: a tick lasts
+Lockstep: tick k waits until every live robot answered tick k, or `step_timeout` passes,
+sending the views again to a process that has not answered every RESEND_PERIOD (world_node);
+the missing answers count as lost messages and those robots stand still. Real time: a tick lasts
 one period of wall time and applies the newest command of each robot, late ones included, as
 a real radio would.
 """
@@ -17,6 +18,7 @@ class Lockstep:
     """Wait for every answer to this tick."""
 
     name = "lockstep"
+    resends = True
 
     def takes(self, answer_tick: int, tick: int) -> bool:
         return answer_tick == tick
@@ -38,6 +40,7 @@ class RealTime:
     """Tick on the wall clock with the newest command of each robot."""
 
     name = "realtime"
+    resends = False
 
     def takes(self, answer_tick: int, tick: int) -> bool:
         return True

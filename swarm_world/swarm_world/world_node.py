@@ -50,6 +50,11 @@ from swarm_world.world import World
 
 MODES = tuple(TIMINGS)
 
+RESEND_PERIOD = 0.25
+"""s after which a lockstep tick sends its views again to a process that has not answered
+(a flood on its views topic may have pushed the first copy out; the copy it already answered
+is dropped unread)."""
+
 TRUTH_GRACE = 10.0
 """s the world waits before tick 0 for its ground truth to have a subscriber (the evaluator)."""
 
@@ -110,6 +115,11 @@ class Host:
     publishers: dict[int, Publisher] = field(default_factory=dict)
     last_heard: float = field(default_factory=time.monotonic)
     lost: bool = False
+    outbox: list[tuple[Publisher, object]] = field(default_factory=list)  # this tick's views
+
+    def send(self) -> None:
+        for publisher, msg in self.outbox:
+            publisher.publish(msg)
 
 
 def stamp(seconds: float) -> Time:
@@ -146,7 +156,7 @@ class WorldNode(Node):
         self.failures = self.create_publisher(FailureEvent, topics.FAILURES, topics.latched())
         self.markers = self.create_publisher(MarkerArray, topics.MARKERS, topics.reliable(2))
         self.create_subscription(Join, topics.JOIN, self.on_join, topics.latched())
-        self.create_subscription(CommandBatch, topics.COMMANDS, self.on_commands, topics.STREAM)
+        self.create_subscription(CommandBatch, topics.COMMANDS, self.on_commands, topics.INBOX)
         self.create_subscription(
             DisconnectionReport, topics.DISCONNECTION, self.on_report, topics.latched(1)
         )
@@ -185,7 +195,7 @@ class WorldNode(Node):
                     wire.LocalViewMsg, topics.robot_views(robot), topics.STREAM
                 )
                 self.create_subscription(
-                    RobotCommand, topics.robot_command(robot), self.on_robot_command, topics.STREAM
+                    RobotCommand, topics.robot_command(robot), self.on_robot_command, topics.INBOX
                 )
         else:
             host.publishers[-1] = self.create_publisher(
@@ -200,11 +210,9 @@ class WorldNode(Node):
             f"{len(self.owner)}/{self.scenario.robots} robots hosted"
         )
 
-    def accept(self, tick: int, ids: np.ndarray, command: np.ndarray, said: Broadcast) -> None:
-        """Store the answers of robots `ids` to `tick` (late answers only in real time); those
-        of robots not hosted here or no longer alive are dropped."""
-        if not self.timing.takes(tick, self.tick):
-            return
+    def accept(self, ids: np.ndarray, command: np.ndarray, said: Broadcast) -> None:
+        """Store the answers of robots `ids` (to a tick the timing takes); those of robots not
+        hosted here or no longer alive are dropped."""
         inside = ids < self.scenario.robots
         safe = np.where(inside, ids, 0)
         keep = inside & self.hosted[safe] & self.world.alive[safe]
@@ -225,15 +233,19 @@ class WorldNode(Node):
         return f"a publisher of robots {robots[:5]}, which no process hosts"
 
     def on_commands(self, msg: CommandBatch) -> None:
+        if not self.timing.takes(msg.tick, self.tick):
+            return
         decoded = self.drops.decode(
             "CommandBatch",
             lambda: self.sender(msg.ids),
             lambda: wire.commands_from_msg(msg, self.scenario.leaders),
         )
         if decoded is not None:
-            self.accept(msg.tick, *decoded)
+            self.accept(*decoded)
 
     def on_robot_command(self, msg: RobotCommand) -> None:
+        if not self.timing.takes(msg.tick, self.tick):
+            return
         decoded = self.drops.decode(
             "RobotCommand",
             lambda: self.sender([msg.id]),
@@ -241,7 +253,7 @@ class WorldNode(Node):
         )
         if decoded is not None:
             robot, command, said = decoded
-            self.accept(msg.tick, np.array([robot]), command, said)
+            self.accept(np.array([robot]), command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
         if not self.stop_reason:
@@ -264,14 +276,18 @@ class WorldNode(Node):
                 continue
             part = select(view, rows)
             if host.per_robot:
-                for k, robot in enumerate(ids[rows].tolist()):
-                    single = select(part, np.array([k]))
-                    host.publishers[robot].publish(wire.single_view_to_msg(robot, single, when))
+                host.outbox = [
+                    (
+                        host.publishers[robot],
+                        wire.single_view_to_msg(robot, select(part, np.array([k])), when),
+                    )
+                    for k, robot in enumerate(ids[rows].tolist())
+                ]
             else:
                 senders, heard_row, heard = distinct_heard(part)
-                host.publishers[-1].publish(
-                    wire.view_to_msg(ids[rows], part, senders, heard_row, heard, when)
-                )
+                msg = wire.view_to_msg(ids[rows], part, senders, heard_row, heard, when)
+                host.outbox = [(host.publishers[-1], msg)]
+            host.send()
 
     def publish_state(self, when: Time) -> None:
         w = self.world
@@ -310,10 +326,20 @@ class WorldNode(Node):
     def wait_for_answers(
         self, executor: SingleThreadedExecutor, live: np.ndarray, deadline: float
     ) -> None:
+        resend = time.monotonic() + RESEND_PERIOD
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
             if self.timing.complete(self.answered[live]):
                 return
+            if self.timing.resends and time.monotonic() > resend:
+                self.resend_views(live)
+                resend = time.monotonic() + RESEND_PERIOD
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
+
+    def resend_views(self, live: np.ndarray) -> None:
+        """This tick's views again, to the processes of the live robots that did not answer."""
+        waiting = {self.owner[robot].name for robot in live[~self.answered[live]].tolist()}
+        for name in waiting:
+            self.hosts[name].send()
 
     def drop_silent_hosts(self) -> None:
         """Robots of a process silent for robot_timeout fail (leaders keep being dragged)."""
@@ -348,16 +374,47 @@ class WorldNode(Node):
         batches = any(not host.per_robot for host in self.hosts.values())
         return views and commands and (not batches or self.count_publishers(topics.COMMANDS) > 0)
 
+    def command_topics(self) -> list[str]:
+        per_robot = [
+            topics.robot_command(robot)
+            for host in self.hosts.values()
+            if host.per_robot
+            for robot in host.ids.tolist()
+        ]
+        return [topics.COMMANDS, *per_robot]
+
+    def subscribers(self, topic: str) -> set[str]:
+        return {
+            f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+            for i in self.get_subscriptions_info_by_topic(topic)
+        }
+
+    def unrecorded(self) -> list[str]:
+        """The topics this world publishes that a recorder of the whole run (a node besides
+        this one that subscribes to the robots' commands) does not subscribe to yet."""
+        me = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
+        recorders = set().union(*map(self.subscribers, self.command_topics())) - {me}
+        if not recorders:
+            return []
+        published = [self.clock, self.truth, self.failures, self.markers]
+        published += [pub for host in self.hosts.values() for pub in host.publishers.values()]
+        return [p.topic_name for p in published if not recorders <= self.subscribers(p.topic_name)]
+
     def wait_for_listener(self, executor: SingleThreadedExecutor) -> None:
-        """Give the ground truth's subscribers (the evaluator) up to TRUTH_GRACE s to be
-        matched, so that a slow DDS discovery on a loaded machine does not hide tick 0 and the
-        first ticks from them; a world that nobody evaluates starts after that, with a warning."""
+        """Give the ground truth's subscribers (the evaluator) and the recorders of the whole
+        run up to TRUTH_GRACE s to be matched, so that a slow DDS discovery on a loaded machine
+        does not hide tick 0 and the first ticks from them; after that the world starts anyway,
+        with a warning."""
         deadline = time.monotonic() + TRUTH_GRACE
-        while self.truth.get_subscription_count() == 0 and rclpy.ok():
+        while rclpy.ok():
+            missing = self.unrecorded()
+            if self.truth.get_subscription_count() > 0 and not missing:
+                return
             if time.monotonic() > deadline:
                 self.get_logger().warning(
-                    f"no subscriber of {topics.GROUND_TRUTH} after {TRUTH_GRACE:g} s: "
-                    "starting anyway (nothing evaluates this run from its first tick)"
+                    f"after {TRUTH_GRACE:g} s, {topics.GROUND_TRUTH} has "
+                    f"{self.truth.get_subscription_count()} subscribers and a recorder misses "
+                    f"{missing[:3]}: starting anyway (the run is not seen from its first tick)"
                 )
                 return
             executor.spin_once(timeout_sec=0.1)
