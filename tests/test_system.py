@@ -80,6 +80,7 @@ def test_batch_mode_reproduces_the_headless_run(tmp_path, ros_domain_id):
     reference, positions = headless(**trial)
     assert distributed["disconnected"]
     assert_same_run(distributed, reference, positions)
+    assert list(distributed) == [*reference, "ids", "x", "y"], "one TrialResult for both"
 
 
 def test_strategy_stretch_over_ros_reproduces_the_headless_run(tmp_path, ros_domain_id):

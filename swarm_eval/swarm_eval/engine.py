@@ -11,12 +11,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
-
-import numpy as np
 
 from swarm_eval.config import controller_params
-from swarm_eval.evaluation import Evaluator, Outcome
+from swarm_eval.evaluation import Evaluator, Outcome, TrialResult, trial_result
 from swarm_robot import controller
 from swarm_robot.local_view import Broadcast
 from swarm_robot.params import ControllerParams
@@ -24,35 +21,6 @@ from swarm_world.medium import Medium
 from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import Scenario
 from swarm_world.world import World
-
-
-@dataclass
-class TrialResult:
-    """One trial, as `swarm-sim` prints it; the last fields say where it broke
-    (swarm_eval.diagnostics.Breakage; None when it did not)."""
-
-    strategy: str
-    robots: int
-    leaders: int
-    failure_rate: float
-    seed: int
-    disconnected: bool
-    t_disconnect: float
-    steps: int
-    alive: int
-    steiner_length: float
-    ratio_alive: float
-    ratio_all: float
-    leaders_split_t: float | None
-    wall_s: float
-    steps_per_s: float
-    detached_robots: int | None = None
-    detached_leaders: int | None = None
-    gap_m: float | None = None
-    gap_leader_m: float | None = None
-    gap_robots: int | None = None
-    thin_share: float | None = None
-    tree_length: float | None = None
 
 
 class Trial:
@@ -105,31 +73,9 @@ class Trial:
                 on_tick(self)
         if outcome is None:
             truth = self.world.ground_truth()
-            rows = np.searchsorted(truth.ids, truth.leader_ids)
-            outcome = self.evaluator.measure(
-                False, self.tick, truth.time, len(truth.ids), 1, truth.positions[rows]
+            outcome = self.evaluator.still_connected(
+                self.tick, truth.time, truth.ids, truth.positions, truth.leader_ids
             )
-        wall = time.perf_counter() - start
-        return self.result(outcome, wall)
-
-    def result(self, outcome: Outcome, wall: float) -> TrialResult:
         s = self.scenario
-        split = outcome.leaders_split_tick
-        return TrialResult(
-            strategy=s.strategy,
-            robots=s.robots,
-            leaders=s.leaders,
-            failure_rate=s.failure_rate,
-            seed=s.seed,
-            disconnected=outcome.disconnected,
-            t_disconnect=outcome.t_disconnect,
-            steps=self.tick,
-            alive=outcome.alive,
-            steiner_length=outcome.steiner_length,
-            ratio_alive=outcome.ratio_alive,
-            ratio_all=outcome.ratio_all,
-            leaders_split_t=split / s.tick_rate if split else None,
-            wall_s=wall,
-            steps_per_s=self.tick / wall if wall > 0 else 0.0,
-            **(asdict(outcome.breakage) if outcome.breakage else {}),
-        )
+        wall = time.perf_counter() - start
+        return trial_result(s, s.robots, s.leaders, outcome, wall, self.tick)

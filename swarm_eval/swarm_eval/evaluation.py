@@ -9,18 +9,21 @@ minimal tree length of the leaders' positions,
     ratio_alive = L / (alive * range),   ratio_all = L / (robots * range),
 
 to compare with 0.3215, the performance of the 3.11-approximation for relay placement.
-Where and how the swarm broke is measured too (swarm_eval.diagnostics).
+Where and how the swarm broke is measured too (swarm_eval.diagnostics). `trial_result` turns
+an outcome into the TrialResult that `swarm-sim` prints and the evaluator node writes: one
+function for both ends of a run.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from swarm_eval.diagnostics import Breakage, breakage, graph_tree_length
 from swarm_eval.steiner import steiner_length
 from swarm_world.radio import components, connected, links
+from swarm_world.scenario import Scenario
 
 APPROXIMATION_RATIO = 1 / 3.11
 """0.3215: the 3.11-approximation of Efrat et al. for relay placement, as a ratio."""
@@ -41,6 +44,61 @@ class Outcome:
     ratio_alive: float
     ratio_all: float
     breakage: Breakage | None = None
+
+
+@dataclass
+class TrialResult:
+    """One trial, as `swarm-sim` prints it; the last fields say where it broke
+    (swarm_eval.diagnostics.Breakage; None when it did not)."""
+
+    strategy: str
+    robots: int
+    leaders: int
+    failure_rate: float
+    seed: int
+    disconnected: bool
+    t_disconnect: float
+    steps: int
+    alive: int
+    steiner_length: float
+    ratio_alive: float
+    ratio_all: float
+    leaders_split_t: float | None
+    wall_s: float
+    steps_per_s: float
+    detached_robots: int | None = None
+    detached_leaders: int | None = None
+    gap_m: float | None = None
+    gap_leader_m: float | None = None
+    gap_robots: int | None = None
+    thin_share: float | None = None
+    tree_length: float | None = None
+
+
+def trial_result(
+    s: Scenario, robots: int, leaders: int, outcome: Outcome, wall: float, ticks_run: int
+) -> TrialResult:
+    """The result of a run of scenario `s` (strategy, seed, failure rate, tick rate) with
+    `robots` and `leaders` that ended in `outcome`, after `ticks_run` ticks watched in `wall` s."""
+    split = outcome.leaders_split_tick
+    return TrialResult(
+        strategy=s.strategy,
+        robots=robots,
+        leaders=leaders,
+        failure_rate=s.failure_rate,
+        seed=s.seed,
+        disconnected=outcome.disconnected,
+        t_disconnect=outcome.t_disconnect,
+        steps=outcome.tick,
+        alive=outcome.alive,
+        steiner_length=outcome.steiner_length,
+        ratio_alive=outcome.ratio_alive,
+        ratio_all=outcome.ratio_all,
+        leaders_split_t=split / s.tick_rate if split else None,
+        wall_s=wall,
+        steps_per_s=ticks_run / wall if wall > 0 else 0.0,
+        **(asdict(outcome.breakage) if outcome.breakage else {}),
+    )
 
 
 class Evaluator:
@@ -94,6 +152,13 @@ class Evaluator:
         ids, positions, receiver, sender = self.last_connected
         rows = np.searchsorted(ids, leader_ids)
         return graph_tree_length(positions, receiver, sender, rows)
+
+    def still_connected(
+        self, tick: int, time: float, ids: np.ndarray, positions: np.ndarray, leader_ids: np.ndarray
+    ) -> Outcome:
+        """The outcome of a run that reached its end connected: scored at this tick."""
+        rows = np.searchsorted(ids, leader_ids)
+        return self.measure(False, tick, time, len(ids), 1, positions[rows])
 
     def measure(
         self,

@@ -22,7 +22,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from swarm_eval.config import output_file
-from swarm_eval.evaluation import Evaluator, Outcome
+from swarm_eval.evaluation import Evaluator, Outcome, trial_result
 from swarm_msgs.msg import DisconnectionReport, GroundTruth
 from swarm_robot import ros_params, topics
 from swarm_robot.schema import ConfigError, Limit, Relation, Schema
@@ -94,9 +94,8 @@ class EvaluatorNode(Node):
         if msg.tick >= s.warmup_ticks:
             self.outcome = self.evaluator.observe(msg.tick, msg.time, ids, positions, leaders)
         if self.outcome is None and msg.time >= s.max_time:
-            rows = np.searchsorted(ids, leaders)
-            self.outcome = self.evaluator.measure(
-                False, msg.tick, msg.time, ids.size, 1, positions[rows]
+            self.outcome = self.evaluator.still_connected(
+                msg.tick, msg.time, ids, positions, leaders
             )
         if self.outcome is not None:
             self.final = msg
@@ -134,30 +133,10 @@ class EvaluatorNode(Node):
 
     def result(self, out: Outcome, msg: GroundTruth) -> dict:
         """The `swarm-sim` fields, and the live robots' final positions."""
-        s = self.scenario
         wall = time.monotonic() - self.started
-        split = out.leaders_split_tick
-        return {
-            "strategy": s.strategy,
-            "robots": msg.robots,
-            "leaders": len(msg.leader_ids),
-            "failure_rate": s.failure_rate,
-            "seed": s.seed,
-            "disconnected": out.disconnected,
-            "t_disconnect": out.t_disconnect,
-            "steps": out.tick,
-            "alive": out.alive,
-            "steiner_length": out.steiner_length,
-            "ratio_alive": out.ratio_alive,
-            "ratio_all": out.ratio_all,
-            "leaders_split_t": split / s.tick_rate if split else None,
-            "wall_s": wall,
-            "steps_per_s": (out.tick - (self.first_tick or 0)) / wall,
-            **(asdict(out.breakage) if out.breakage else {}),
-            "ids": list(msg.ids),
-            "x": list(msg.x),
-            "y": list(msg.y),
-        }
+        ticks = out.tick - (self.first_tick or 0)
+        result = trial_result(self.scenario, msg.robots, len(msg.leader_ids), out, wall, ticks)
+        return {**asdict(result), "ids": list(msg.ids), "x": list(msg.x), "y": list(msg.y)}
 
 
 def main(argv: list[str] | None = None) -> int:
