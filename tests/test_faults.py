@@ -19,7 +19,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_msgs.msg import CommandBatch, LocalViewBatch
+from swarm_msgs.msg import CommandBatch, GroundTruth, LocalViewBatch
 from swarm_robot import controller, topics, wire
 from swarm_robot.local_view import Broadcast
 from swarm_world.medium import distinct_heard, select
@@ -311,6 +311,24 @@ def test_decoding_refuses_another_leader_count():
     with pytest.raises(wire.WireError, match="3 leaders, expected 5"):
         wire.single_view_from_msg(one, own5)
     assert wire.single_view_from_msg(one, own3).heard.leaders == 3
+
+
+@pytest.mark.parametrize(
+    "change, problem",
+    [
+        ({"x": [0.0]}, "x: 1 values, expected 3"),
+        ({"ids": [0, 2, 2]}, "ids not ascending"),
+        ({"ids": [0, 1, 9]}, "ids not ascending within 0..4"),
+        ({"y": [0.0, float("nan"), 1.0]}, "non-finite positions"),
+        ({"leader_ids": [3]}, "leader ids not among the live robots"),
+    ],
+)
+def test_malformed_ground_truth_is_refused(change, problem):
+    """The evaluator drops these (swarm_robot.drops) instead of crashing on them."""
+    good = {"robots": 5, "ids": [0, 1, 2], "x": [0.0, 1.0, 2.0], "y": [0.0] * 3, "leader_ids": [0]}
+    assert wire.truth_from_msg(GroundTruth(**good))[0].tolist() == [0, 1, 2]
+    with pytest.raises(wire.WireError, match=problem):
+        wire.truth_from_msg(GroundTruth(**{**good, **change}))
 
 
 def test_noise_and_loss_keep_a_400_robot_swarm_working():

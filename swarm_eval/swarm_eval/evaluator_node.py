@@ -15,7 +15,6 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 import rclpy
 from geometry_msgs.msg import Point
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -24,7 +23,8 @@ from rclpy.node import Node
 from swarm_eval.config import output_file
 from swarm_eval.evaluation import Evaluator, Outcome, trial_result
 from swarm_msgs.msg import DisconnectionReport, GroundTruth
-from swarm_robot import ros_params, topics
+from swarm_robot import ros_params, topics, wire
+from swarm_robot.drops import Drops
 from swarm_robot.schema import ConfigError, Limit, Relation, Schema
 from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
 from swarm_world.scenario import Scenario
@@ -71,6 +71,7 @@ class EvaluatorNode(Node):
         self.final: GroundTruth | None = None
         self.first_tick: int | None = None
         self.started = 0.0
+        self.drops = Drops(self)
         self.report = self.create_publisher(
             DisconnectionReport, topics.DISCONNECTION, topics.latched(1)
         )
@@ -83,13 +84,17 @@ class EvaluatorNode(Node):
     def on_truth(self, msg: GroundTruth) -> None:
         if self.outcome is not None:
             return
+        topic = topics.GROUND_TRUTH
+        decoded = self.drops.decode(
+            "GroundTruth", lambda: topic, lambda: wire.truth_from_msg(msg), topic
+        )
+        if decoded is None:
+            return
+        ids, positions, leaders = decoded
         if self.evaluator is None:
             self.evaluator = Evaluator(msg.robots, msg.radio_range, msg.robot_radius)
             self.first_tick = msg.tick
             self.started = time.monotonic()
-        ids = np.asarray(msg.ids, dtype=np.int64)
-        positions = np.column_stack((np.asarray(msg.x), np.asarray(msg.y)))
-        leaders = np.asarray(msg.leader_ids, dtype=np.int64)
         s = self.scenario
         if msg.tick >= s.warmup_ticks:
             self.outcome = self.evaluator.observe(msg.tick, msg.time, ids, positions, leaders)

@@ -19,6 +19,7 @@ from swarm_msgs.msg import (
 from swarm_msgs.msg import (
     BroadcastBatch,
     CommandBatch,
+    GroundTruth,
     LocalViewBatch,
     RobotCommand,
 )
@@ -284,3 +285,21 @@ def single_command_from_msg(msg: RobotCommand, leaders: int) -> tuple[int, np.nd
     """(id, command (1, 2), 1-row Broadcast) from a RobotCommand."""
     command = np.array([[msg.cmd_vel.linear.x, msg.cmd_vel.linear.y]])
     return int(msg.id), command, broadcast_from_single(msg.broadcast, leaders)
+
+
+def truth_from_msg(msg: GroundTruth) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ids (m,), positions (m, 2) m, leader ids (L,)) of a GroundTruth; WireError unless the
+    ids ascend within 0..robots-1, every position is finite and every leader is among them."""
+    ids = np.asarray(msg.ids, dtype=np.int64)
+    m = ids.size
+    positions = np.column_stack(
+        (unpacked(msg.x, np.float64, m, "x"), unpacked(msg.y, np.float64, m, "y"))
+    )
+    leaders = np.asarray(msg.leader_ids, dtype=np.int64)
+    if m and (ids[-1] >= msg.robots or np.any(np.diff(ids) <= 0)):
+        raise WireError(f"ids not ascending within 0..{msg.robots - 1}")
+    if not np.isfinite(positions).all():
+        raise WireError("non-finite positions")
+    if not np.isin(leaders, ids).all():
+        raise WireError("leader ids not among the live robots")
+    return ids, positions, leaders
