@@ -50,10 +50,10 @@ from swarm_world.world import World
 
 MODES = tuple(TIMINGS)
 
-RESEND_PERIOD = 0.25
-"""s after which a lockstep tick sends its views again to a process that has not answered
-(a flood on its views topic may have pushed the first copy out; the copy it already answered
-is dropped unread)."""
+RESEND_AFTER = 0.5
+"""Share of step_timeout after which a lockstep tick sends its views once more to a process
+that has not answered (a flood on its views topic may have pushed the first copy out of its
+queue; a copy of a tick it already answered is dropped unread)."""
 
 TRUTH_GRACE = 10.0
 """s the world waits before tick 0 for its ground truth to have a subscriber (the evaluator)."""
@@ -326,13 +326,14 @@ class WorldNode(Node):
     def wait_for_answers(
         self, executor: SingleThreadedExecutor, live: np.ndarray, deadline: float
     ) -> None:
-        resend = time.monotonic() + RESEND_PERIOD
+        resend = time.monotonic() + RESEND_AFTER * self.options.step_timeout
+        resent = not self.timing.resends
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
             if self.timing.complete(self.answered[live]):
                 return
-            if self.timing.resends and time.monotonic() > resend:
+            if not resent and time.monotonic() > resend:
                 self.resend_views(live)
-                resend = time.monotonic() + RESEND_PERIOD
+                resent = True
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
 
     def resend_views(self, live: np.ndarray) -> None:
