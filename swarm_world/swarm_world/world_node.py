@@ -401,21 +401,23 @@ class WorldNode(Node):
         published += [pub for host in self.hosts.values() for pub in host.publishers.values()]
         return [p.topic_name for p in published if not recorders <= self.subscribers(p.topic_name)]
 
+    def unready(self) -> list[str]:
+        """What tick 0 still waits for: the evaluator, a recorder of the whole run."""
+        truth = [] if self.truth.get_subscription_count() else [topics.GROUND_TRUTH]
+        waiting = [f"nobody subscribes to {topic}" for topic in truth]
+        return waiting + [f"a recorder is not on {topic}" for topic in self.unrecorded()]
+
     def wait_for_listener(self, executor: SingleThreadedExecutor) -> None:
         """Give the ground truth's subscribers (the evaluator) and the recorders of the whole
         run up to TRUTH_GRACE s to be matched, so that a slow DDS discovery on a loaded machine
         does not hide tick 0 and the first ticks from them; after that the world starts anyway,
         with a warning."""
         deadline = time.monotonic() + TRUTH_GRACE
-        while rclpy.ok():
-            missing = self.unrecorded()
-            if self.truth.get_subscription_count() > 0 and not missing:
-                return
+        while (waiting := self.unready()) and rclpy.ok():
             if time.monotonic() > deadline:
                 self.get_logger().warning(
-                    f"after {TRUTH_GRACE:g} s, {topics.GROUND_TRUTH} has "
-                    f"{self.truth.get_subscription_count()} subscribers and a recorder misses "
-                    f"{missing[:3]}: starting anyway (the run is not seen from its first tick)"
+                    f"after {TRUTH_GRACE:g} s {'; '.join(waiting[:3])}: starting anyway "
+                    "(the run is not seen from its first tick)"
                 )
                 return
             executor.spin_once(timeout_sec=0.1)
