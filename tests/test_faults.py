@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -267,8 +268,8 @@ class Flood:
 
 def test_a_flooded_views_topic_costs_in_proportion(tmp_path, ros_domain_id, rclpy_context):
     """1,000 msg/s of replayed and empty views on r1's topic: the lockstep run loses no answer,
-    ends as the headless engine does, and runs at more than 10 ticks/s (0.02x real time,
-    1.2 ticks/s, before the robots dropped stale views unread)."""
+    ends as the headless engine does, and runs at more than 10 ticks/s (before the robots
+    dropped copies unread, r1 fell behind, 740 answers were lost and then its robots)."""
     procs, result = small_run(tmp_path, ros_env(ros_domain_id), timeouts=())
     try:
         with Flood(rclpy_context, rate=1000.0) as flood:
@@ -281,12 +282,14 @@ def test_a_flooded_views_topic_costs_in_proportion(tmp_path, ros_domain_id, rclp
     outcome = json.loads(result.read_text())
     world_log = (tmp_path / "world.log").read_text()
     r1_log = (tmp_path / "robots_1.log").read_text()
-    print(f"flood {flood.sent / flood.seconds:.0f} msg/s, run {outcome['steps_per_s']:.1f} ticks/s")
-    assert flood.sent / flood.seconds > 500
+    resent = re.findall(r"views resent (\d+) times", world_log)
+    rate, speed = flood.sent / flood.seconds, outcome["steps_per_s"]
+    print(f"flood {rate:.0f} msg/s, {speed:.1f} ticks/s, views resent {resent} times")
+    assert rate > 500
     assert ", 0 answers lost" in world_log
     assert outcome["steps"] == reference.steps
     assert outcome["steiner_length"] == pytest.approx(reference.steiner_length, abs=1e-9)
-    assert outcome["steps_per_s"] > 10.0
+    assert speed > 10.0
     assert "stale LocalViewBatch from /swarm/r1/views (published by /intruder, /world)" in r1_log
     assert "malformed LocalViewBatch from /swarm/r1/views" in r1_log
     assert "no robots" in r1_log

@@ -149,6 +149,7 @@ class WorldNode(Node):
         self.tick = 0
         self.stop_reason = ""
         self.lost_messages = 0
+        self.resends = 0
         self.drops = Drops(self)
 
         self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
@@ -341,6 +342,7 @@ class WorldNode(Node):
         waiting = {self.owner[robot].name for robot in live[~self.answered[live]].tolist()}
         for name in waiting:
             self.hosts[name].send()
+        self.resends += len(waiting)
 
     def drop_silent_hosts(self) -> None:
         """Robots of a process silent for robot_timeout fail (leaders keep being dragged)."""
@@ -454,7 +456,8 @@ class WorldNode(Node):
                 self.stop_reason = "no robot left"
         self.get_logger().info(
             f"stopped at tick {self.world.tick} (t = {self.world.time:.2f} s): {self.stop_reason}; "
-            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost"
+            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost, "
+            f"views resent {self.resends} times"
         )
 
     def step_once(self, executor: SingleThreadedExecutor, period: float, next_tick: float) -> None:
