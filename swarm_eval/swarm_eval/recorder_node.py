@@ -16,11 +16,11 @@ disconnection report are never missed), with a deep queue. The graph is checked 
 while one of `topics` is still missing, and always with `all_topics`. Start the recorder
 before the robot processes (the world only ticks once they joined) and it sees the run from
 tick 0; it logs `recording <topic>` for each subscription. With `all_topics` it subscribes to
-the robots' commands, and a world then waits before tick 0 until the recorder subscribes to
-every topic the world publishes (the views topics appear only when robot processes join), so
-every topic's first recorded message is that of tick 0. Subscriptions are raw: the CDR bytes go to
-the file without deserialization. Its timers run on the steady clock, whatever
-use_sim_time says.
+the ground truth and the robots' commands, and a world then waits before tick 0 until the
+recorder subscribes to every topic the world publishes (the views topics appear only when
+robot processes join), so every topic's first recorded message is that of tick 0.
+Subscriptions are raw: the CDR bytes go to the file without deserialization. Its timers run
+on the steady clock, whatever use_sim_time says.
 
 Times: log_time is the DDS receive time of the message and publish_time its DDS source
 timestamp (both wall clock, ns since the epoch, from the rmw message info; the time of the

@@ -393,10 +393,10 @@ class WorldNode(Node):
         }
 
     def unrecorded(self) -> list[str]:
-        """The topics this world publishes that a recorder of the whole run (a node besides
-        this one that subscribes to the robots' commands) does not subscribe to yet."""
-        me = f"{self.get_namespace().rstrip('/')}/{self.get_name()}"
-        recorders = set().union(*map(self.subscribers, self.command_topics())) - {me}
+        """The topics this world publishes that a recorder of the whole run (a node that
+        subscribes to the ground truth and to the robots' commands) does not subscribe to yet."""
+        commands = set().union(*map(self.subscribers, self.command_topics()))
+        recorders = commands & self.subscribers(topics.GROUND_TRUTH)
         if not recorders:
             return []
         published = [self.clock, self.truth, self.failures, self.markers]
