@@ -37,10 +37,12 @@ def small_run(
     max_time: float = 60.0,
     timeouts: tuple[str, ...] = FAST_TIMEOUTS,
     robot_leaders: tuple[int, int] = (3, 3),
+    warmup_ticks: int = 100,
 ):
     """World, two robot processes of 20 robots each (`robot_leaders` their leaders setting)
     and the evaluator; their Popen objects."""
     common = ["-p", "robots:=40", "-p", "leaders:=3", "-p", f"max_time:={max_time}"]
+    common += ["-p", f"warmup_ticks:={warmup_ticks}"]
     result = tmp_path / "result.json"
     procs = {
         "world": start(
@@ -187,7 +189,13 @@ def test_another_leader_count_is_dropped_with_a_warning_and_the_run_ends(
     4 leaders and commands of 1e6 m/s: no node crashes, each problem is logged naming the
     sender, r1's robots are lost and the run ends with a result."""
     procs, result = small_run(
-        tmp_path, ros_env(ros_domain_id), "realtime", max_time=30.0, robot_leaders=(3, 5)
+        tmp_path,
+        ros_env(ros_domain_id),
+        "realtime",
+        max_time=30.0,
+        timeouts=(),
+        robot_leaders=(3, 5),
+        warmup_ticks=600,  # no disconnection before 10 s: r1 is lost first (robot_timeout 5 s)
     )
     node = rclpy.create_node("intruder", context=rclpy_context)
     try:
