@@ -1,8 +1,8 @@
 """How a world's tick meets the robots' answers: lockstep or real time.
 
 Lockstep: tick k waits until every live robot answered tick k, or `step_timeout` passes,
-sending the views once more to a process that has not answered after half of it
-(world_node.RESEND_AFTER); the missing answers count as lost messages and those robots stand
+sending the views again to a process that has not answered after each quarter of it
+(world_node.RESEND_EVERY); the missing answers count as lost messages and those robots stand
 still. Real time: a tick lasts
 one period of wall time and applies the newest command of each robot, late ones included, as
 a real radio would.

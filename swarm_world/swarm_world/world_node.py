@@ -50,10 +50,10 @@ from swarm_world.world import World
 
 MODES = tuple(TIMINGS)
 
-RESEND_AFTER = 0.5
-"""Share of step_timeout after which a lockstep tick sends its views once more to a process
-that has not answered (a flood on its views topic may have pushed the first copy out of its
-queue; a copy of a tick it already answered is dropped unread)."""
+RESEND_EVERY = 0.25
+"""Share of step_timeout after which, and as often again, a lockstep tick sends its views once
+more to a process that has not answered (a flood on its views topic may have pushed the first
+copy out of its queue; a copy of a tick it already answered is dropped unread)."""
 
 TRUTH_GRACE = 10.0
 """s the world waits before tick 0 for its ground truth to have a subscriber (the evaluator)."""
@@ -327,14 +327,14 @@ class WorldNode(Node):
     def wait_for_answers(
         self, executor: SingleThreadedExecutor, live: np.ndarray, deadline: float
     ) -> None:
-        resend = time.monotonic() + RESEND_AFTER * self.options.step_timeout
-        resent = not self.timing.resends
+        every = RESEND_EVERY * self.options.step_timeout
+        resend = time.monotonic() + every if self.timing.resends else deadline
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
             if self.timing.complete(self.answered[live]):
                 return
-            if not resent and time.monotonic() > resend:
+            if time.monotonic() > resend:
                 self.resend_views(live)
-                resent = True
+                resend += every
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
 
     def resend_views(self, live: np.ndarray) -> None:
