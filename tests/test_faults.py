@@ -3,22 +3,27 @@
 from __future__ import annotations
 
 import json
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import fields
 
 import numpy as np
 import psutil
 import pytest
+import rclpy
 from processes import ros_env, start, stop, wait_for_line
+from rclpy.executors import SingleThreadedExecutor
 
 from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
-from swarm_robot import controller, wire
+from swarm_msgs.msg import CommandBatch, GroundTruth, LocalViewBatch
+from swarm_robot import controller, topics, wire
 from swarm_robot.local_view import Broadcast
-from swarm_world.medium import distinct_heard
+from swarm_world.medium import distinct_heard, select
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -34,9 +39,13 @@ def small_run(
     mode: str = "lockstep",
     max_time: float = 60.0,
     timeouts: tuple[str, ...] = FAST_TIMEOUTS,
+    robot_leaders: tuple[int, int] = (3, 3),
+    warmup_ticks: int = 100,
 ):
-    """World, two robot processes of 20 robots each and the evaluator; their Popen objects."""
+    """World, two robot processes of 20 robots each (`robot_leaders` their leaders setting)
+    and the evaluator; their Popen objects."""
     common = ["-p", "robots:=40", "-p", "leaders:=3", "-p", f"max_time:={max_time}"]
+    common += ["-p", f"warmup_ticks:={warmup_ticks}"]
     result = tmp_path / "result.json"
     procs = {
         "world": start(
@@ -52,7 +61,7 @@ def small_run(
             env,
         ),
     }
-    for k, first in enumerate((0, 20)):
+    for k, (first, leaders) in enumerate(zip((0, 20), robot_leaders, strict=True)):
         procs[f"robots_{k}"] = start(
             f"robots_{k}",
             [
@@ -63,7 +72,7 @@ def small_run(
                 "-p",
                 "count:=20",
                 "-p",
-                "leaders:=3",
+                f"leaders:={leaders}",
                 "-p",
                 f"process_name:=r{k}",
                 "-p",
@@ -170,6 +179,171 @@ def test_launcher_names_the_dead_world_and_fails(tmp_path, ros_domain_id):
     assert "world exited with code -9" in err
 
 
+def batch(ids: list[int], leaders: int, speed: float) -> CommandBatch:
+    """A CommandBatch for robots `ids` made for `leaders` leaders, all driving at `speed`."""
+    command = np.tile([speed, 0.0], (len(ids), 1))
+    return wire.commands_to_msg(0, np.array(ids), command, Broadcast.initial(len(ids), leaders))
+
+
+def test_another_leader_count_is_dropped_with_a_warning_and_the_run_ends(
+    tmp_path, ros_domain_id, rclpy_context
+):
+    """r1 runs with leaders 5 in a 3-leader world, and an intruder publishes commands made for
+    4 leaders and commands of 1e6 m/s: no node crashes, each problem is logged naming the
+    sender, r1's robots are lost and the run ends with a result."""
+    procs, result = small_run(
+        tmp_path,
+        ros_env(ros_domain_id),
+        "realtime",
+        max_time=30.0,
+        timeouts=(),
+        robot_leaders=(3, 5),
+        warmup_ticks=600,  # no disconnection before 10 s: r1 is lost first (robot_timeout 5 s)
+    )
+    node = rclpy.create_node("intruder", context=rclpy_context)
+    try:
+        publisher = node.create_publisher(CommandBatch, topics.COMMANDS, topics.STREAM)
+        wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
+        deadline = time.monotonic() + 30
+        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        for _ in range(20):
+            publisher.publish(batch([0, 1], leaders=4, speed=0.1))
+            publisher.publish(batch([25], leaders=3, speed=1e6))
+            time.sleep(0.05)
+        assert procs["evaluator"].wait(timeout=120) == 0
+        assert procs["robots_1"].wait(timeout=30) == 0, "r1 exits cleanly, it does not crash"
+        assert procs["world"].wait(timeout=30) == 0
+    finally:
+        node.destroy_node()
+        stop(list(procs.values()))
+    world_log = (tmp_path / "world.log").read_text()
+    r1_log = (tmp_path / "robots_1.log").read_text()
+    assert (
+        "malformed CommandBatch from robot process r0 (robots [0, 1]...) dropped: "
+        "4 leaders, expected 3" in world_log
+    )
+    assert world_log.count("malformed CommandBatch from robot process r0") == 1, "throttled"
+    assert world_log.count("robot 25: motion command above 1 m/s clamped") == 1
+    assert (
+        "malformed LocalViewBatch from /swarm/r1/views (published by /world) dropped: "
+        "3 leaders, expected 5" in r1_log
+    )
+    assert "robot process r1 silent" in world_log
+    assert json.loads(result.read_text())["robots"] == 40
+
+
+class Flood:
+    """A node publishing on r1's views topic at `rate` msg/s: copies of the world's newest view
+    to r1 alternating with empty views, from a thread of its own."""
+
+    def __init__(self, context, rate: float) -> None:
+        self.node = rclpy.create_node("intruder", context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.topic = topics.batch_views("r1")
+        self.publisher = self.node.create_publisher(LocalViewBatch, self.topic, topics.STREAM)
+        self.newest = LocalViewBatch()
+        self.newest.heard.leaders = 3
+        self.node.create_subscription(LocalViewBatch, self.topic, self.copy, topics.STREAM)
+        self.rate, self.sent, self.seconds = rate, 0, 0.0
+        self.running = threading.Event()
+        self.thread = threading.Thread(target=self.flood, daemon=True)
+
+    def copy(self, msg: LocalViewBatch) -> None:
+        if len(msg.ids):
+            self.newest = msg
+
+    def flood(self) -> None:
+        empty = LocalViewBatch()
+        empty.heard.leaders = 3
+        start = time.monotonic()
+        while self.running.is_set():
+            self.executor.spin_once(timeout_sec=0.0)
+            self.publisher.publish(self.newest if self.sent % 2 else empty)
+            self.sent += 1
+            self.seconds = time.monotonic() - start
+            time.sleep(max(0.0, self.sent / self.rate - self.seconds))
+
+    def __enter__(self) -> Flood:
+        self.running.set()
+        self.thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.running.clear()
+        self.thread.join(timeout=10)
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def test_a_flooded_views_topic_costs_in_proportion(tmp_path, ros_domain_id, rclpy_context):
+    """1,000 msg/s of replayed and empty views on r1's topic: the lockstep run loses no answer,
+    ends as the headless engine does, and runs at more than 10 ticks/s (before the robots
+    dropped copies unread, r1 fell behind, 740 answers were lost and then its robots)."""
+    procs, result = small_run(tmp_path, ros_env(ros_domain_id), timeouts=())
+    try:
+        with Flood(rclpy_context, rate=1000.0) as flood:
+            assert procs["evaluator"].wait(timeout=240) == 0
+        assert procs["world"].wait(timeout=30) == 0
+    finally:
+        stop(list(procs.values()))
+    scenario, params = load_trial(None, robots=40, leaders=3, max_time=60.0)
+    reference = Trial(scenario, params).run()
+    outcome = json.loads(result.read_text())
+    world_log = (tmp_path / "world.log").read_text()
+    r1_log = (tmp_path / "robots_1.log").read_text()
+    resent = re.findall(r"views resent (\d+) times", world_log)
+    rate, speed = flood.sent / flood.seconds, outcome["steps_per_s"]
+    print(f"flood {rate:.0f} msg/s, {speed:.1f} ticks/s, views resent {resent} times")
+    assert rate > 500
+    assert ", 0 answers lost" in world_log
+    assert outcome["steps"] == reference.steps
+    assert outcome["steiner_length"] == pytest.approx(reference.steiner_length, abs=1e-9)
+    assert speed > 10.0
+    assert "stale LocalViewBatch from /swarm/r1/views (published by /intruder, /world)" in r1_log
+    assert "malformed LocalViewBatch from /swarm/r1/views" in r1_log
+    assert "no robots" in r1_log
+
+
+def test_decoding_refuses_another_leader_count():
+    """Every message that carries broadcasts, batch or per robot, names the mismatch."""
+    own3, own5 = Broadcast.initial(1, 3), Broadcast.initial(1, 5)
+    single = wire.robot_commands_to_raw(0, np.array([7]), np.zeros((1, 2)), own5)
+    assert "values for 3 leaders" in wire.robot_commands_from_raw(single, 3)[3][0]
+    with pytest.raises(wire.WireError, match="4 leaders, expected 3"):
+        wire.commands_from_msg(batch([0], leaders=4, speed=0.0), 3)
+    trial, _, recorded = lossy_trial()
+    trial.step()
+    sensing, view, _ = recorded[-1]
+    senders, heard_row, heard = distinct_heard(view)
+    msg = wire.view_to_msg(sensing.ids, view, senders, heard_row, heard)
+    with pytest.raises(wire.WireError, match="3 leaders, expected 5"):
+        wire.view_from_msg(msg, Broadcast.initial(sensing.ids.size, 5))
+    one = wire.robot_views_to_raw(sensing.ids[:1], select(view, np.array([0])))
+    assert "heard.leaders: 3, expected 5" in wire.robot_views_from_raw(one, 5)[1][0]
+    decoded, errors = wire.robot_views_from_raw(one, 3)
+    assert errors == [""] and wire.robot_views_batch(decoded, own3).heard.leaders == 3
+
+
+@pytest.mark.parametrize(
+    "change, problem",
+    [
+        ({"x": [0.0]}, "x: 1 values, expected 3"),
+        ({"ids": [0, 2, 2]}, "ids not ascending"),
+        ({"ids": [0, 1, 9]}, "ids not ascending within 0..4"),
+        ({"y": [0.0, float("nan"), 1.0]}, "non-finite positions"),
+        ({"leader_ids": [3]}, "leader ids not among the live robots"),
+    ],
+)
+def test_malformed_ground_truth_is_refused(change, problem):
+    """The evaluator drops these (swarm_robot.drops) instead of crashing on them."""
+    good = {"robots": 5, "ids": [0, 1, 2], "x": [0.0, 1.0, 2.0], "y": [0.0] * 3, "leader_ids": [0]}
+    assert wire.truth_from_msg(GroundTruth(**good))[0].tolist() == [0, 1, 2]
+    with pytest.raises(wire.WireError, match=problem):
+        wire.truth_from_msg(GroundTruth(**{**good, **change}))
+
+
 def test_noise_and_loss_keep_a_400_robot_swarm_working():
     scenario, params = load_trial(
         None,
@@ -270,6 +444,8 @@ def test_bad_commands_are_clamped_and_logged_once_per_robot(caplog):
     assert np.linalg.norm(trial.world.velocities, axis=1).max() <= 1.05 * scenario.max_speed
     warned = [r.getMessage() for r in caplog.records]
     assert sum("robot 3:" in m for m in warned) == 1 and sum("robot 4:" in m for m in warned) == 1
+    assert warned.count("robot 5: motion command above 1 m/s clamped") == 1
+    assert len(warned) == 3, "only the bad commands are logged"
 
 
 @pytest.mark.parametrize(

@@ -22,6 +22,7 @@ from swarm_eval.config import load_trial
 from swarm_eval.engine import Trial
 from swarm_msgs.msg import RobotCommand
 from swarm_robot import controller, topics, wire
+from swarm_robot.drops import Drops
 from swarm_robot.per_robot import PendingViews, RobotNode
 from swarm_world.medium import select
 
@@ -84,7 +85,8 @@ def test_robot_nodes_are_light_and_decide_a_tick_in_one_call():
 
     rclpy.init(args=["--ros-args", "-p", "use_sim_time:=true"])
     try:
-        pending = PendingViews(3, lambda ids: part.own, decide, lambda: None)
+        host = rclpy.create_node("robots")
+        pending = PendingViews(3, lambda ids: part.own, decide, lambda: None, Drops(host))
         nodes = [RobotNode(int(robot), pending) for robot in robots]
         world = rclpy.create_node("fake_world")
         answers = {}
@@ -121,6 +123,12 @@ def test_robot_nodes_are_light_and_decide_a_tick_in_one_call():
             got = answers[robot].cmd_vel.linear
             assert (got.x, got.y) == tuple(expected.command[k])
             assert answers[robot].tick == view.tick
+        for publisher, raw in zip(views, wire.robot_views_to_raw(robots, part), strict=True):
+            publisher.publish(raw)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.05)
+        pending.flush()
+        assert calls == [robots.tolist()], "copies of an answered tick are dropped unread"
         executor.shutdown()
     finally:
         rclpy.try_shutdown()

@@ -19,15 +19,15 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-import numpy as np
 import rclpy
 from geometry_msgs.msg import Point
 from rclpy.node import Node
 
 from swarm_eval.config import output_file
-from swarm_eval.evaluation import Evaluator, Outcome
+from swarm_eval.evaluation import Evaluator, Outcome, trial_result
 from swarm_msgs.msg import DisconnectionReport, GroundTruth
-from swarm_robot import ros_params, topics
+from swarm_robot import ros_params, topics, wire
+from swarm_robot.drops import Drops
 from swarm_robot.schema import ConfigError, Limit, Relation, Schema
 from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
 from swarm_world.scenario import Scenario
@@ -79,6 +79,7 @@ class EvaluatorNode(Node):
         self.final: GroundTruth | None = None
         self.first_tick: int | None = None
         self.started = 0.0
+        self.drops = Drops(self)
         self.report = self.create_publisher(
             DisconnectionReport, topics.DISCONNECTION, topics.latched(1)
         )
@@ -91,20 +92,23 @@ class EvaluatorNode(Node):
     def on_truth(self, msg: GroundTruth) -> None:
         if self.outcome is not None or not self.of_this_run(msg.run):
             return
+        topic = topics.GROUND_TRUTH
+        decoded = self.drops.decode(
+            "GroundTruth", lambda: topic, lambda: wire.truth_from_msg(msg), topic
+        )
+        if decoded is None:
+            return
+        ids, positions, leaders = decoded
         if self.evaluator is None:
             self.evaluator = Evaluator(msg.robots, msg.radio_range, msg.robot_radius)
             self.first_tick = msg.tick
             self.started = time.monotonic()
-        ids = np.asarray(msg.ids, dtype=np.int64)
-        positions = np.column_stack((np.asarray(msg.x), np.asarray(msg.y)))
-        leaders = np.asarray(msg.leader_ids, dtype=np.int64)
         s = self.scenario
         if msg.tick >= s.warmup_ticks:
             self.outcome = self.evaluator.observe(msg.tick, msg.time, ids, positions, leaders)
         if self.outcome is None and msg.time >= s.max_time:
-            rows = np.searchsorted(ids, leaders)
-            self.outcome = self.evaluator.measure(
-                False, msg.tick, msg.time, ids.size, 1, positions[rows]
+            self.outcome = self.evaluator.still_connected(
+                msg.tick, msg.time, ids, positions, leaders
             )
         if self.outcome is not None:
             self.final = msg
@@ -157,30 +161,10 @@ class EvaluatorNode(Node):
 
     def result(self, out: Outcome, msg: GroundTruth) -> dict:
         """The `swarm-sim` fields, and the live robots' final positions."""
-        s = self.scenario
         wall = time.monotonic() - self.started
-        split = out.leaders_split_tick
-        return {
-            "strategy": s.strategy,
-            "robots": msg.robots,
-            "leaders": len(msg.leader_ids),
-            "failure_rate": s.failure_rate,
-            "seed": s.seed,
-            "disconnected": out.disconnected,
-            "t_disconnect": out.t_disconnect,
-            "steps": out.tick,
-            "alive": out.alive,
-            "steiner_length": out.steiner_length,
-            "ratio_alive": out.ratio_alive,
-            "ratio_all": out.ratio_all,
-            "leaders_split_t": split / s.tick_rate if split else None,
-            "wall_s": wall,
-            "steps_per_s": (out.tick - (self.first_tick or 0)) / wall,
-            **(asdict(out.breakage) if out.breakage else {}),
-            "ids": list(msg.ids),
-            "x": list(msg.x),
-            "y": list(msg.y),
-        }
+        ticks = out.tick - (self.first_tick or 0)
+        result = trial_result(self.scenario, msg.robots, len(msg.leader_ids), out, wall, ticks)
+        return {**asdict(result), "ids": list(msg.ids), "x": list(msg.x), "y": list(msg.y)}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -5,7 +5,9 @@ Its view joins the process's `PendingViews`, which decides the views of one tick
 of the batched rules as soon as every robot that had a view last tick has one again (or the
 executor found nothing more to deliver, `flush`). The rules are row-independent
 (tests/test_batching.py), so every robot still decides on its own view alone, bit for bit as
-if it had decided by itself, while the per-tick cost is that of one batch.
+if it had decided by itself, while the per-tick cost is that of one batch. A view that is
+not one, or of a tick its robot answered already (a copy, a replay, a flood), is dropped
+before it is decoded, through the process's `drops.Drops`.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from rclpy.parameter import Parameter
 
 from swarm_msgs.msg import RobotCommand
 from swarm_robot import controller, topics, wire
+from swarm_robot.drops import Drops, Freshness
 from swarm_robot.local_view import Broadcast, LocalView
 
 Decide = Callable[[np.ndarray, LocalView], controller.Decision]
@@ -40,20 +43,17 @@ class RobotNode(Node):
             parameter_overrides=[Parameter("use_sim_time", value=False)],
         )
         self.robot = robot
+        self.topic = topics.robot_views(robot)
+        self.freshness = Freshness()
         self.command = self.create_publisher(
             RobotCommand, topics.robot_command(robot), topics.STREAM
         )
         self.create_subscription(
             wire.LocalViewMsg,
-            topics.robot_views(robot),
+            self.topic,
             lambda raw: pending.add(self, raw),
-            topics.STREAM,
+            topics.INBOX,
             raw=True,
-        )
-
-    def dropped(self, error: str) -> None:
-        self.get_logger().warning(
-            f"malformed LocalView dropped: {error}", throttle_duration_sec=5.0
         )
 
 
@@ -66,8 +66,9 @@ class PendingViews:
         memory: Callable[[np.ndarray], Broadcast],
         decide: Decide,
         heard: Callable[[], None],
+        drops: Drops,
     ) -> None:
-        self.memory, self.decide, self.heard = memory, decide, heard
+        self.memory, self.decide, self.heard, self.drops = memory, decide, heard, drops
         self.leaders = memory(np.zeros(0, np.int64)).leaders
         self.views: dict[int, tuple[RobotNode, bytes]] = {}
         self.tick = -1
@@ -81,7 +82,10 @@ class PendingViews:
         try:
             tick = wire.view_tick(raw)
         except wire.WireError as error:
-            node.dropped(str(error))
+            self.drops.drop("malformed LocalView", node.topic, str(error), node.topic)
+            return
+        if node.freshness.stale(tick):
+            self.drops.drop("stale LocalView", node.topic, f"tick {tick} answered", node.topic)
             return
         if tick != self.tick:
             self.flush()
@@ -105,7 +109,7 @@ class PendingViews:
         if any(errors):
             for (node, _), error in zip(pending, errors, strict=True):
                 if error:
-                    node.dropped(error)
+                    self.drops.drop("malformed LocalView", node.topic, error, node.topic)
             pending = [view for view, error in zip(pending, errors, strict=True) if not error]
             if not pending:
                 return
@@ -121,4 +125,5 @@ class PendingViews:
             view.tick, ids, decision.command, decision.broadcast, stamp
         )
         for (node, _), answer in zip(pending, answers, strict=True):
+            node.freshness.answered(view.tick)
             node.command.publish(answer)

@@ -26,6 +26,7 @@ from rclpy.node import Node
 
 from swarm_msgs.msg import CommandBatch, Join, LocalViewBatch
 from swarm_robot import controller, ros_params, topics, wire
+from swarm_robot.drops import Drops, Freshness
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
 from swarm_robot.params import STRATEGIES, ControllerParams
@@ -101,6 +102,15 @@ class Robots:
     def rows(self, ids: np.ndarray) -> np.ndarray:
         return np.array([self.row[int(robot)] for robot in ids.tolist()], np.int64)
 
+    def own(self, ids: object) -> Broadcast:
+        """The last broadcasts of robots `ids` (a message's id field); WireError if one is not
+        hosted here."""
+        ids = np.asarray(ids, dtype=np.int64)
+        foreign = [int(robot) for robot in ids.tolist() if int(robot) not in self.row]
+        if foreign:
+            raise wire.WireError(f"robots {foreign[:5]} are not hosted here")
+        return self.memory.take(self.rows(ids))
+
 
 class RobotsNode(Node):
     """The process's main node: parameters, the join announcement, and batch mode."""
@@ -117,11 +127,13 @@ class RobotsNode(Node):
         first, count = o.first_id, o.count
         self.robots = Robots(np.arange(first, first + count), self.leaders, self.params)
         self.last_heard: float | None = None
+        self.drops = Drops(self)
+        self.freshness = Freshness()
         self.commands = self.create_publisher(CommandBatch, topics.COMMANDS, topics.STREAM)
         self.join = self.create_publisher(Join, topics.JOIN, topics.latched())
         if self.mode == "batch":
             self.create_subscription(
-                LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.STREAM
+                LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.INBOX
             )
         controller.warm_up(self.leaders, self.params)
         if self.mode == "per_robot":
@@ -179,12 +191,8 @@ class RobotsNode(Node):
         """In per_robot mode, where the robot nodes' views wait to be decided together."""
         if self.mode != "per_robot":
             return None
-        robots = self.robots
         return PendingViews(
-            robots.ids.size,
-            lambda ids: robots.memory.take(robots.rows(ids)),
-            robots.decide,
-            self.heard_world,
+            self.robots.ids.size, self.robots.own, self.robots.decide, self.heard_world, self.drops
         )
 
     def heard_world(self) -> None:
@@ -198,15 +206,20 @@ class RobotsNode(Node):
 
     def on_views(self, msg: LocalViewBatch) -> None:
         self.heard_world()
-        try:
-            ids = np.asarray(msg.ids, dtype=np.int64)
-            rows = self.robots.rows(ids)
-            ids, view = wire.view_from_msg(msg, self.robots.memory.take(rows))
-        except (wire.WireError, KeyError) as error:
-            self.get_logger().warning(
-                f"malformed LocalViewBatch dropped: {error}", throttle_duration_sec=5.0
-            )
+        topic = topics.batch_views(self.process)
+        if self.freshness.stale(msg.tick):
+            self.drops.drop("stale LocalViewBatch", topic, f"tick {msg.tick} answered", topic)
             return
+        decoded = self.drops.decode(
+            "LocalViewBatch",
+            lambda: topic,
+            lambda: wire.view_from_msg(msg, self.robots.own(msg.ids)),
+            topic,
+        )
+        if decoded is None:
+            return
+        self.freshness.answered(msg.tick)
+        ids, view = decoded
         decision = self.robots.decide(ids, view)
         self.commands.publish(
             wire.commands_to_msg(

@@ -2,7 +2,8 @@
 
 One place knows the wire layout: per-robot rows flattened row-major, with the row width of
 each Broadcast field (1, 2, L or 2L). Robot nodes, world nodes and the recorder all convert
-here. Malformed messages raise `WireError`; callers drop them and count.
+here. Malformed messages raise `WireError` (wrong lengths, indices out of range, or another
+leader count than the receiver's); callers drop them (swarm_robot.drops).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from builtin_interfaces.msg import Time
 from swarm_msgs.msg import (
     BroadcastBatch,
     CommandBatch,
+    GroundTruth,
     LocalViewBatch,
     RobotCommand,
 )
@@ -85,10 +87,18 @@ def broadcast_to_msg(
     return msg
 
 
-def broadcast_from_msg(msg: BroadcastBatch) -> tuple[np.ndarray, Broadcast]:
-    """(ids (n,), Broadcast) from a BroadcastBatch; WireError if an array is off."""
+def check_leaders(sent: int, leaders: int) -> None:
+    """WireError unless a message made for `sent` leaders meets a receiver of `leaders`."""
+    if sent != leaders:
+        raise WireError(f"{sent} leaders, expected {leaders} (another leaders setting?)")
+
+
+def broadcast_from_msg(msg: BroadcastBatch, leaders: int) -> tuple[np.ndarray, Broadcast]:
+    """(ids (n,), Broadcast) from a BroadcastBatch for `leaders` leaders; WireError if an
+    array is off or the message has another leader count."""
+    check_leaders(int(msg.leaders), leaders)
     ids = np.asarray(msg.id, dtype=np.int64)
-    n, leaders = ids.size, int(msg.leaders)
+    n = ids.size
     columns = {}
     for name, dtype in FIELD_DTYPES.items():
         shape = (n, *row_shape(name, leaders))
@@ -131,8 +141,10 @@ def view_from_msg(msg: LocalViewBatch, own: Broadcast) -> tuple[np.ndarray, Loca
     """(ids (B,), LocalView) from a LocalViewBatch; `own` is the robots' own last broadcast."""
     ids = np.asarray(msg.ids, dtype=np.int64)
     b = ids.size
+    if b == 0:
+        raise WireError("no robots")
     e = len(msg.neighbour_ids)
-    _, heard = broadcast_from_msg(msg.heard)
+    _, heard = broadcast_from_msg(msg.heard, own.leaders)
     heard_row = unpacked(msg.heard_row, np.uint32, e, "heard_row").astype(np.int64)
     edge_robot = unpacked(msg.edge_robot, np.uint32, e, "edge_robot").astype(np.int64)
     if e and (
@@ -176,11 +188,11 @@ def commands_to_msg(
     return msg
 
 
-def commands_from_msg(msg: CommandBatch) -> tuple[np.ndarray, np.ndarray, Broadcast]:
+def commands_from_msg(msg: CommandBatch, leaders: int) -> tuple[np.ndarray, np.ndarray, Broadcast]:
     """(ids (n,), command (n, 2) m/s body frame, Broadcast) from a CommandBatch."""
     ids = np.asarray(msg.ids, dtype=np.int64)
     command = unpacked(msg.cmd_vel, np.float64, 2 * ids.size, "cmd_vel").reshape(-1, 2)
-    sent, b = broadcast_from_msg(msg.broadcast)
+    sent, b = broadcast_from_msg(msg.broadcast, leaders)
     if not np.array_equal(sent, ids):
         raise WireError("broadcast ids differ from command ids")
     return ids, command, b
@@ -360,3 +372,21 @@ def warm_up(leaders: int) -> None:
     decoded, _ = robot_views_from_raw(robot_views_to_raw(ids, view), leaders)
     robot_views_batch(decoded, own)
     robot_commands_from_raw(robot_commands_to_raw(0, ids, np.zeros((2, 2)), own), leaders)
+
+
+def truth_from_msg(msg: GroundTruth) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(ids (m,), positions (m, 2) m, leader ids (L,)) of a GroundTruth; WireError unless the
+    ids ascend within 0..robots-1, every position is finite and every leader is among them."""
+    ids = np.asarray(msg.ids, dtype=np.int64)
+    m = ids.size
+    positions = np.column_stack(
+        (unpacked(msg.x, np.float64, m, "x"), unpacked(msg.y, np.float64, m, "y"))
+    )
+    leaders = np.asarray(msg.leader_ids, dtype=np.int64)
+    if m and (ids[-1] >= msg.robots or np.any(np.diff(ids) <= 0)):
+        raise WireError(f"ids not ascending within 0..{msg.robots - 1}")
+    if not np.isfinite(positions).all():
+        raise WireError("non-finite positions")
+    if not np.isin(leaders, ids).all():
+        raise WireError("leader ids not among the live robots")
+    return ids, positions, leaders

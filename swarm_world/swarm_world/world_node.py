@@ -16,7 +16,9 @@ time and applies the newest command of each robot, as a real radio would: a tick
 the wall clock and ends when every live robot answered or its period is over; one that
 overruns still takes every answer already waiting, and a world more than a period behind
 starts the next tick at once, without catching up (it counts late ticks and the answers that
-missed their tick).
+missed their tick). The two are timing objects (swarm_world.timing). Malformed commands, or
+ones made for another leader count, are dropped with a throttled warning naming the claimed
+sender (swarm_robot.drops).
 """
 
 from __future__ import annotations
@@ -46,6 +48,7 @@ from swarm_msgs.msg import (
     RobotCommand,
 )
 from swarm_robot import ros_params, topics, wire
+from swarm_robot.drops import Drops
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.schema import Limit, Schema
 from swarm_world.markers import swarm_markers
@@ -53,9 +56,15 @@ from swarm_world.medium import Medium, distinct_heard, select
 from swarm_world.physics import DiscPhysics
 from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
 from swarm_world.scenario import Scenario
+from swarm_world.timing import TIMINGS, Lockstep, RealTime
 from swarm_world.world import World
 
-MODES = ("lockstep", "realtime")
+MODES = tuple(TIMINGS)
+
+RESEND_EVERY = 0.25
+"""Share of step_timeout after which, and as often again, a lockstep tick sends its views once
+more to a process that has not answered (a flood on its views topic may have pushed the first
+copy out of its queue; a copy of a tick it already answered is dropped unread)."""
 
 TRUTH_GRACE = 10.0
 """s the world waits before tick 0 for its ground truth to have a subscriber (the evaluator)."""
@@ -124,6 +133,11 @@ class Host:
     commands: list[Subscription] = field(default_factory=list)
     last_heard: float = field(default_factory=time.monotonic)
     lost: bool = False
+    outbox: list[tuple[Publisher, object]] = field(default_factory=list)  # this tick's views
+
+    def send(self) -> None:
+        for publisher, msg in self.outbox:
+            publisher.publish(msg)
 
 
 def stamp(seconds: float) -> Time:
@@ -159,19 +173,21 @@ class WorldNode(Node):
         self.late_answers = 0
         self.received = 0
         self.robot_answers: dict[int, bytes] = {}
+        self.resends = 0
+        self.drops = Drops(self)
 
         self.clock = self.create_publisher(Clock, "/clock", topics.reliable(10))
         self.truth = self.create_publisher(GroundTruth, topics.GROUND_TRUTH, topics.TRUTH)
         self.failures = self.create_publisher(FailureEvent, topics.FAILURES, topics.latched())
         self.markers = self.create_publisher(MarkerArray, topics.MARKERS, topics.reliable(2))
         self.create_subscription(Join, topics.JOIN, self.on_join, topics.latched())
-        self.create_subscription(CommandBatch, topics.COMMANDS, self.on_commands, topics.STREAM)
+        self.create_subscription(CommandBatch, topics.COMMANDS, self.on_commands, topics.INBOX)
         self.create_subscription(
             DisconnectionReport, topics.DISCONNECTION, self.on_report, topics.latched(1)
         )
         self.get_logger().info(
             f"world: {s.robots} robots, {s.leaders} leaders, failure rate {s.failure_rate}/s, "
-            f"seed {s.seed}, {self.mode}; waiting for robot processes on {topics.JOIN}"
+            f"seed {s.seed}, {self.timing.name}; waiting for robot processes on {topics.JOIN}"
         )
 
     def set_options(self, options: WorldOptions) -> None:
@@ -179,8 +195,8 @@ class WorldNode(Node):
         self.get_logger().info(f"options now {options}")
 
     @property
-    def mode(self) -> str:
-        return self.options.mode
+    def timing(self) -> Lockstep | RealTime:
+        return TIMINGS[self.options.mode]
 
     # --- robot processes -------------------------------------------------------------
 
@@ -211,7 +227,7 @@ class WorldNode(Node):
                         RobotCommand,
                         topics.robot_command(robot),
                         self.on_robot_command,
-                        topics.STREAM,
+                        topics.INBOX,
                         raw=True,
                     )
                 )
@@ -228,11 +244,9 @@ class WorldNode(Node):
             f"{len(self.owner)}/{self.scenario.robots} robots hosted"
         )
 
-    def accept(self, tick: int, ids: np.ndarray, command: np.ndarray, said: Broadcast) -> None:
-        """Store the answers of robots `ids` to `tick` (late answers only in real time); those
-        of robots not hosted here or no longer alive are dropped."""
-        if self.mode == "lockstep" and tick != self.tick:
-            return
+    def accept(self, ids: np.ndarray, command: np.ndarray, said: Broadcast) -> None:
+        """Store the answers of robots `ids` (to a tick the timing takes); those of robots not
+        hosted here or no longer alive are dropped."""
         inside = ids < self.scenario.robots
         safe = np.where(inside, ids, 0)
         keep = inside & self.hosted[safe] & self.world.alive[safe]
@@ -244,30 +258,38 @@ class WorldNode(Node):
         if ids.size:
             self.owner[int(ids[0])].last_heard = time.monotonic()
 
+    def sender(self, ids: object) -> str:
+        """Who a message claims to come from: the processes hosting robots `ids`."""
+        robots = np.asarray(ids, dtype=np.int64).tolist()
+        names = sorted({self.owner[robot].name for robot in robots if robot in self.owner})
+        if names:
+            return f"robot process {', '.join(names)} (robots {robots[:5]}...)"
+        return f"a publisher of robots {robots[:5]}, which no process hosts"
+
     def on_commands(self, msg: CommandBatch) -> None:
         self.received += 1
-        try:
-            ids, command, said = wire.commands_from_msg(msg)
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed CommandBatch dropped: {error}", throttle_duration_sec=5.0
-            )
+        if not self.timing.takes(msg.tick, self.tick):
             return
-        self.accept(msg.tick, ids, command, said)
+        decoded = self.drops.decode(
+            "CommandBatch",
+            lambda: self.sender(msg.ids),
+            lambda: wire.commands_from_msg(msg, self.scenario.leaders),
+        )
+        if decoded is not None:
+            self.accept(*decoded)
 
     def on_robot_command(self, raw: bytes) -> None:
         """Keep a robot's answer (the newest, serialized) until the tick's answers are
         accepted at once."""
         self.received += 1
-        try:
-            tick, robot = wire.command_sender(raw)
-        except wire.WireError as error:
-            self.get_logger().warning(
-                f"malformed RobotCommand dropped: {error}", throttle_duration_sec=5.0
-            )
+        sent = self.drops.decode(
+            "RobotCommand", lambda: "a per-robot command topic", lambda: wire.command_sender(raw)
+        )
+        if sent is None:
             return
+        tick, robot = sent
         host = self.owner.get(robot)
-        if host is None or (self.mode == "lockstep" and tick != self.tick):
+        if host is None or not self.timing.takes(tick, self.tick):
             return
         self.robot_answers[robot] = raw
         self.answered[robot] = True
@@ -282,11 +304,9 @@ class WorldNode(Node):
         for robot, error in zip(senders, errors, strict=True):
             if error:
                 self.answered[robot] = False
-                self.get_logger().warning(
-                    f"malformed RobotCommand from robot {robot} dropped: {error}",
-                    throttle_duration_sec=5.0,
-                )
-        self.accept(self.tick, ids, command, said)
+                topic = topics.robot_command(robot)
+                self.drops.drop("malformed RobotCommand", self.sender([robot]), error, topic)
+        self.accept(ids, command, said)
 
     def on_report(self, msg: DisconnectionReport) -> None:
         if msg.run != self.run_token:
@@ -317,13 +337,15 @@ class WorldNode(Node):
             if host.per_robot:
                 robots = ids[rows]
                 views = wire.robot_views_to_raw(robots, part, when)
-                for robot, raw in zip(robots.tolist(), views, strict=True):
-                    host.publishers[robot].publish(raw)
+                host.outbox = [
+                    (host.publishers[robot], raw)
+                    for robot, raw in zip(robots.tolist(), views, strict=True)
+                ]
             else:
                 senders, heard_row, heard = distinct_heard(part)
-                host.publishers[-1].publish(
-                    wire.view_to_msg(ids[rows], part, senders, heard_row, heard, when)
-                )
+                msg = wire.view_to_msg(ids[rows], part, senders, heard_row, heard, when)
+                host.outbox = [(host.publishers[-1], msg)]
+            host.send()
 
     def publish_state(self, when: Time) -> None:
         w = self.world
@@ -361,9 +383,14 @@ class WorldNode(Node):
             self.failures.publish(msg)
 
     def wait_for_answers(self, executor: Executor, live: np.ndarray, deadline: float) -> None:
+        every = RESEND_EVERY * self.options.step_timeout
+        resend = time.monotonic() + every if self.timing.resends else deadline
         while time.monotonic() < deadline and not self.stop_reason and rclpy.ok():
             if self.answered[live].all():
                 return
+            if time.monotonic() > resend:
+                self.resend_views(live)
+                resend += every
             executor.spin_once(timeout_sec=max(0.0, min(0.05, deadline - time.monotonic())))
         self.drain(executor)
 
@@ -379,6 +406,13 @@ class WorldNode(Node):
         while received != self.received and not self.stop_reason and rclpy.ok():
             received = self.received
             executor.spin_once(timeout_sec=0.0)
+
+    def resend_views(self, live: np.ndarray) -> None:
+        """This tick's views again, to the processes of the live robots that did not answer."""
+        waiting = {self.owner[robot].name for robot in live[~self.answered[live]].tolist()}
+        for name in waiting:
+            self.hosts[name].send()
+        self.resends += len(waiting)
 
     def drop_silent_hosts(self) -> None:
         """Robots of a process silent for robot_timeout fail (leaders keep being dragged)."""
@@ -411,17 +445,50 @@ class WorldNode(Node):
         batches = any(not host.per_robot for host in self.hosts.values())
         return views and commands and (not batches or self.count_publishers(topics.COMMANDS) > 0)
 
+    def command_topics(self) -> list[str]:
+        per_robot = [
+            topics.robot_command(robot)
+            for host in self.hosts.values()
+            if host.per_robot
+            for robot in host.ids.tolist()
+        ]
+        return [topics.COMMANDS, *per_robot]
+
+    def subscribers(self, topic: str) -> set[str]:
+        return {
+            f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+            for i in self.get_subscriptions_info_by_topic(topic)
+        }
+
+    def unrecorded(self) -> list[str]:
+        """The topics this world publishes that a recorder of the whole run (a node that
+        subscribes to the ground truth and to the robots' commands) does not subscribe to yet."""
+        commands = set().union(*map(self.subscribers, self.command_topics()))
+        recorders = commands & self.subscribers(topics.GROUND_TRUTH)
+        if not recorders:
+            return []
+        published = [self.clock, self.truth, self.failures, self.markers]
+        published += [pub for host in self.hosts.values() for pub in host.publishers.values()]
+        return [p.topic_name for p in published if not recorders <= self.subscribers(p.topic_name)]
+
+    def unready(self) -> list[str]:
+        """What tick 0 still waits for: the evaluator, a recorder of the whole run."""
+        truth = [] if self.truth.get_subscription_count() else [topics.GROUND_TRUTH]
+        waiting = [f"nobody subscribes to {topic}" for topic in truth]
+        return waiting + [f"a recorder is not on {topic}" for topic in self.unrecorded()]
+
     def wait_for_listener(self, executor: Executor) -> None:
-        """Give the ground truth's subscribers (the evaluator) up to TRUTH_GRACE s to be
-        matched, so that a slow DDS discovery on a loaded machine does not hide tick 0 and the
-        first ticks from them; a world that nobody evaluates starts after that, with a warning."""
+        """Give the ground truth's subscribers (the evaluator) and the recorders of the whole
+        run up to TRUTH_GRACE s to be matched, so that a slow DDS discovery on a loaded machine
+        does not hide tick 0 and the first ticks from them; after that the world starts anyway,
+        with a warning."""
         deadline = time.monotonic() + TRUTH_GRACE
-        while self.truth.get_subscription_count() == 0 and rclpy.ok():
+        while (waiting := self.unready()) and rclpy.ok():
             self.alone()
             if time.monotonic() > deadline:
                 self.get_logger().warning(
-                    f"no subscriber of {topics.GROUND_TRUTH} after {TRUTH_GRACE:g} s: "
-                    "starting anyway (nothing evaluates this run from its first tick)"
+                    f"after {TRUTH_GRACE:g} s {'; '.join(waiting[:3])}: starting anyway "
+                    "(the run is not seen from its first tick)"
                 )
                 return
             executor.spin_once(timeout_sec=0.1)
@@ -461,11 +528,11 @@ class WorldNode(Node):
         period = 1.0 / self.scenario.tick_rate
         next_tick = time.monotonic()
         while rclpy.ok() and not self.stop_reason:
-            if self.mode == "realtime":
+            if self.timing.paced:
                 self.idle_until(executor, next_tick)
             self.step_once(executor, period, next_tick)
             next_tick += period
-            if self.mode == "realtime" and time.monotonic() > next_tick + period:
+            if self.timing.paced and time.monotonic() > next_tick + period:
                 self.late_ticks += 1
                 next_tick = time.monotonic()
             if self.world.tick > limit:
@@ -474,7 +541,8 @@ class WorldNode(Node):
                 self.stop_reason = "no robot left"
         self.get_logger().info(
             f"stopped at tick {self.world.tick} (t = {self.world.time:.2f} s): {self.stop_reason}; "
-            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost; "
+            f"{len(self.world.ids)} robots alive, {self.lost_messages} answers lost, "
+            f"views resent {self.resends} times; "
             f"real time: {self.late_answers} answers late, {self.late_ticks} ticks late"
         )
 
@@ -487,26 +555,22 @@ class WorldNode(Node):
         view = self.medium.views(sensing, self.broadcasts, self.tick)
         self.answered[:] = False
         self.publish_views(view, sensing.ids, when)
-        deadline = (
-            time.monotonic() + self.options.step_timeout
-            if self.mode == "lockstep"
-            else next_tick + period
-        )
+        deadline = self.timing.deadline(self.options.step_timeout, next_tick, period)
         live = sensing.ids[~self.silent[sensing.ids]]
         self.wait_for_answers(executor, live, deadline)
         if self.stop_reason:
             return
         self.accept_robot_answers()
         missing = live[~self.answered[live]]
-        if self.mode == "lockstep" and missing.size:
-            self.lost_messages += missing.size
+        lost = self.timing.unanswered(self.commands, missing)
+        if lost:
+            self.lost_messages += lost
             self.get_logger().warning(
                 f"tick {self.tick}: no answer within step_timeout from {missing.size} robots "
                 f"({missing[:5].tolist()}...)",
                 throttle_duration_sec=5.0,
             )
-            self.commands[missing] = 0.0
-        elif missing.size:
+        else:
             self.late_answers += missing.size
         self.drop_silent_hosts()
         failed = w.step(self.commands[w.ids])
