@@ -226,7 +226,7 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
     world_log = (hand / "world.log").read_text()
     assert "another world publishes /swarm/ground_truth on this domain; refusing" in world_log
     robots_log = (hand / "robots.log").read_text()
-    assert "another robots process already serves /swarm/robots_0/views" in robots_log
+    assert "another robots process already announced the name robots_0 on /swarm/join" in robots_log
     assert "ground truth of another run" in (hand / "evaluator.log").read_text()
 
 

@@ -147,25 +147,32 @@ class RobotsNode(Node):
         self.options = options
         self.get_logger().info(f"options now {options}")
 
-    def views_topic(self) -> str:
-        first = int(self.robots.ids[0])
-        return (
-            topics.batch_views(self.process) if self.mode == "batch" else topics.robot_views(first)
-        )
-
     def namesake(self, executor: Executor) -> bool:
-        """Whether another process serves this one's views topic (seen within
-        NAMESAKE_WINDOW s); if so it is logged as an error."""
-        topic, deadline = self.views_topic(), time.monotonic() + NAMESAKE_WINDOW
-        while time.monotonic() < deadline:
-            if self.count_subscribers(topic) > 1:
-                self.get_logger().error(
-                    f"another robots process already serves {topic}; refusing to start "
-                    "(give each process its own name, -r __node:=NAME, and its own robots)"
-                )
-                return True
+        """Whether another robots process announced this one's name or any of its robots on
+        /swarm/join (latched, so seen within NAMESAKE_WINDOW s of starting); if so it is
+        logged as an error. Other subscribers of the process's topics (a recorder, `ros2 topic
+        echo`, a replaying intruder) are no namesakes."""
+        clashes: list[str] = []
+
+        def on_join(msg: Join) -> None:
+            shared = np.intersect1d(np.asarray(msg.ids, dtype=np.int64), self.robots.ids)
+            if msg.name == self.process:
+                clashes.append(f"the name {msg.name}")
+            elif shared.size:
+                clashes.append(f"robots {shared[:5].tolist()} (as {msg.name})")
+
+        joins = self.create_subscription(Join, topics.JOIN, on_join, topics.latched())
+        deadline = time.monotonic() + NAMESAKE_WINDOW
+        while time.monotonic() < deadline and not clashes:
             executor.spin_once(timeout_sec=0.1)
-        return False
+        self.destroy_subscription(joins)
+        if clashes:
+            self.get_logger().error(
+                f"another robots process already announced {clashes[0]} on {topics.JOIN}; "
+                "refusing to start (give each process its own name, -r __node:=NAME, and its "
+                "own robots)"
+            )
+        return bool(clashes)
 
     def serve(self, executor: Executor, pending: PendingViews | None) -> None:
         """Answer the world until it has been silent for silence_timeout; in per_robot mode,
