@@ -1,4 +1,5 @@
-"""Benchmark the headless engine (`swarm_eval.engine.Trial`): 5 leaders, any `--strategy`.
+"""Benchmark the headless engine (`swarm_eval.experiments.engine.Trial`): 5 leaders, any
+`--strategy`.
 
 For each swarm size N (the arena scales with N) the trial first runs `--warmup` ticks of
 settling untimed, then `--ticks` timed ticks of `Trial.step`. Printed per N: steps/s, the cost
@@ -37,24 +38,23 @@ from types import ModuleType, SimpleNamespace
 
 from numba.core.registry import CPUDispatcher
 
-from swarm_eval import engine
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
-from swarm_robot import (
+from swarm_eval.experiments import engine
+from swarm_eval.experiments.engine import Trial
+from swarm_robot import controller, local_view
+from swarm_robot.params import STRATEGIES
+from swarm_robot.rules import (
     boundary,
-    controller,
     critical,
     demand,
     density,
     flocking,
     gabriel,
     leader,
-    local_view,
     neighbourhood,
     tension,
     thickness,
 )
-from swarm_robot.params import STRATEGIES
 
 STAGES = ("sense", "evaluation", "view", "controller", "world")
 

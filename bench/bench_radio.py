@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from swarm_world.radio import links
+from swarm_world.sensing.radio import links
 
 SPACING = 0.6
 RANGE = 1.2

@@ -1,4 +1,4 @@
-"""Benchmark the exact Steiner tree solver (`swarm_eval.steiner.steiner_tree`).
+"""Benchmark the exact Steiner tree solver (`swarm_eval.scoring.steiner.steiner_tree`).
 
 For each number of terminals n, `--cases` seeded point sets, uniform in a 100 m square, are
 solved once each after a short untimed warm-up. Printed per n: mean, median, 95th percentile
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from swarm_eval.steiner import mst_length, steiner_tree
+from swarm_eval.scoring.steiner import mst_length, steiner_tree
 
 
 def _time_solves(sets: list[np.ndarray]) -> tuple[np.ndarray, float]:

@@ -1,4 +1,5 @@
-"""Benchmark the world's share of a headless tick (`swarm_eval.engine.Trial.step`, strategy All).
+"""Benchmark the world's share of a headless tick (`swarm_eval.experiments.engine.Trial.step`,
+strategy All).
 
 For each swarm size N (the arena scales with N) the trial runs `--warmup` untimed ticks, then
 `--ticks` ticks during which the world's stages are timed in CPU time of this thread (robust
@@ -28,8 +29,10 @@ from collections import defaultdict
 from collections.abc import Callable
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
-from swarm_world import physics, radio, world
+from swarm_eval.experiments.engine import Trial
+from swarm_world import world
+from swarm_world.motion import physics
+from swarm_world.sensing import radio
 
 WORLD = ("radio", "poses", "sense", "view", "evaluator", "physics", "step")
 

@@ -6,4 +6,4 @@ heading_noise: 0.05     # rad
 message_loss: 0.1       # per link and tick
 neighbour_timeout: 3    # ticks a neighbour whose messages are lost is kept (the default)
 controller:
-  command_smoothing: 0.0  # off (the default is 0.8, swarm_robot.smoothing)
+  command_smoothing: 0.0  # off (the default is 0.8, swarm_robot.rules.smoothing)

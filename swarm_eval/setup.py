@@ -5,14 +5,14 @@ from setuptools import find_packages, setup
 PACKAGE = "swarm_eval"
 
 CONSOLE_SCRIPTS = [
-    "swarm-sim = swarm_eval.sim:main",
-    "swarm-sweep = swarm_eval.sweep:main",
-    "swarm-figure = swarm_eval.figures:main",
-    "evaluator = swarm_eval.evaluator_node:main",
-    "recorder = swarm_eval.recorder_node:main",
+    "swarm-sim = swarm_eval.experiments.sim:main",
+    "swarm-sweep = swarm_eval.experiments.sweep:main",
+    "swarm-figure = swarm_eval.experiments.figures:main",
+    "evaluator = swarm_eval.ros.evaluator_node:main",
+    "recorder = swarm_eval.bags.recorder_node:main",
     "swarm-render = swarm_eval.pictures.cli:main",
-    "swarm-bag-recover = swarm_eval.bag:main",
-    "swarm-launch = swarm_eval.launch:main",
+    "swarm-bag-recover = swarm_eval.bags.bag:main",
+    "swarm-launch = swarm_eval.ros.launch:main",
 ]
 
 setup(

@@ -32,7 +32,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from std_msgs.msg import String
 
-from swarm_eval import bag as bagfile
+from swarm_eval.bags import bag as bagfile
 from swarm_robot import topics
 from swarm_world import markers
 

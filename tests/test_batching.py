@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_robot import controller
 from swarm_robot.controller import Decision
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.params import ControllerParams
-from swarm_world.medium import assemble_views, select
+from swarm_world.sensing.medium import assemble_views, select
 
 
 @pytest.fixture(scope="module", params=["all", "stretch"])

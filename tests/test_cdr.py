@@ -16,11 +16,11 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_msgs.msg import RobotCommand
 from swarm_robot import cdr, controller, wire
 from swarm_robot.local_view import Broadcast
-from swarm_world.medium import select
+from swarm_world.sensing.medium import select
 
 LEADERS = 3
 

@@ -331,7 +331,7 @@ def test_int_for_float_and_leader_params_reach_the_world(tmp_path, ros_domain_id
 
 def test_launch_types_params_file_and_set_values(tmp_path):
     """A params file's 5e-3 and --set step_timeout=5 reach every node as floats."""
-    from swarm_eval import launch
+    from swarm_eval.ros import launch
 
     params = tmp_path / "params.yaml"
     params.write_text("/**:\n  ros__parameters:\n    failure_rate: 5e-3\n    max_time: 30\n")

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from views import build_view, hexagonal_patch, lattice_strip
 
-from swarm_robot import boundary, controller, density, leader
-from swarm_robot.gabriel import gabriel_links
+from swarm_robot import controller
 from swarm_robot.local_view import HOPS_UNKNOWN, Broadcast
-from swarm_robot.neighbourhood import Neighbourhood
 from swarm_robot.params import ControllerParams
+from swarm_robot.rules import boundary, density, leader
+from swarm_robot.rules.gabriel import gabriel_links
+from swarm_robot.rules.neighbourhood import Neighbourhood
 from swarm_robot.schema import ConfigError
 
 ALL = ControllerParams.preset("all")
@@ -161,7 +162,7 @@ def test_tension_pulls_a_corner_robot_inward():
     decision, view = settle(positions, 1, params=ControllerParams.preset("base"))
     nb = Neighbourhood(view)
     state = boundary.detect(view, nb, ALL)
-    from swarm_robot.tension import tension_force
+    from swarm_robot.rules.tension import tension_force
 
     force = tension_force(view, state)
     corner = int(np.argmax(np.linalg.norm(positions, axis=1)))

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from swarm_eval.diagnostics import breakage, graph_tree_length
-from swarm_eval.evaluation import Evaluator
-from swarm_world.radio import components, links
+from swarm_eval.scoring.diagnostics import breakage, graph_tree_length
+from swarm_eval.scoring.evaluation import Evaluator
+from swarm_world.sensing.radio import components, links
 
 R = 1.2
 

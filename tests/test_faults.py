@@ -19,11 +19,11 @@ from processes import ros_env, start, stop, wait_for_line
 from rclpy.executors import SingleThreadedExecutor
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_msgs.msg import CommandBatch, GroundTruth, LocalViewBatch
 from swarm_robot import controller, topics, wire
 from swarm_robot.local_view import Broadcast
-from swarm_world.medium import distinct_heard, select
+from swarm_world.sensing.medium import distinct_heard, select
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -465,7 +465,7 @@ def test_bad_configuration_exits_2_naming_the_key(tmp_path, config, needle):
     path = tmp_path / "trial.yaml"
     path.write_text(config)
     done = subprocess.run(
-        [sys.executable, "-m", "swarm_eval.sim", "--config", str(path)],
+        [sys.executable, "-m", "swarm_eval.experiments.sim", "--config", str(path)],
         capture_output=True,
         text=True,
         timeout=60,

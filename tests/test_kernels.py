@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_robot.local_view import Broadcast
-from swarm_robot.neighbourhood import next_by_bearing, segment_sum, segments
+from swarm_robot.rules.neighbourhood import next_by_bearing, segment_sum, segments
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -67,11 +67,13 @@ from dataclasses import replace
 import numpy as np
 from numba.core.registry import CPUDispatcher
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
-from swarm_robot import boundary, cdr, controller, critical, demand, density, flocking, gabriel
-from swarm_robot import leader, local_view, neighbourhood, smoothing, tension, thickness, wire
+from swarm_eval.experiments.engine import Trial
+from swarm_robot import cdr, controller
+from swarm_robot.rules import boundary, critical, demand, density, flocking, gabriel
+from swarm_robot import local_view, wire
+from swarm_robot.rules import leader, neighbourhood, smoothing, tension, thickness
 from swarm_robot.params import ControllerParams
-from swarm_world.medium import distinct_heard, select
+from swarm_world.sensing.medium import distinct_heard, select
 
 scenario, params = load_trial(None, strategy="all", robots=20, leaders=2, seed=1)
 trial = Trial(scenario, params)

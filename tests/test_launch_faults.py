@@ -18,7 +18,7 @@ from processes import ros_env, start, stop, wait_for_line
 from test_bag import module_domain
 from test_system import headless
 
-from swarm_eval import launch
+from swarm_eval.ros import launch
 
 pytestmark = pytest.mark.timeout(400)
 

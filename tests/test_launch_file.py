@@ -1,7 +1,7 @@
 """`ros2 launch swarm_eval swarm.launch.py` starts what swarm-launch starts.
 
 launch and launch_ros are not on PyPI, so here and in CI the launch file is checked
-statically: it compiles, imports nothing but launch, launch_ros, swarm_eval.launch_plan and
+statically: it compiles, imports nothing but launch, launch_ros, swarm_eval.ros.launch_plan and
 the standard library, builds its arguments and nodes from launch_plan, and is installed to
 share/swarm_eval/launch; launch_plan itself runs here and gives swarm-launch's process plan,
 naming only executables that the packages install. On a full ROS 2 install, where launch and
@@ -24,8 +24,8 @@ import yaml
 from test_bag import module_domain
 from test_packaging import declared_console_scripts
 
-from swarm_eval import launch, launch_plan
-from swarm_eval.launch_plan import RECORDER_READY, launch_arguments, run_plan, swarm_launch_argv
+from swarm_eval.ros import launch, launch_plan
+from swarm_eval.ros.launch_plan import RECORDER_READY, launch_arguments, run_plan, swarm_launch_argv
 from swarm_world.scenario import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -56,11 +56,11 @@ def test_launch_file_compiles_and_uses_launch_plan():
     imported |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     packages = {m.split(".")[0] for m in imported} - set(sys.stdlib_module_names)
     assert packages == {"launch", "launch_ros", "swarm_eval"}
-    assert "swarm_eval.launch_plan" in imported
+    assert "swarm_eval.ros.launch_plan" in imported
     from_plan = [
         alias.name
         for n in ast.walk(tree)
-        if isinstance(n, ast.ImportFrom) and n.module == "swarm_eval.launch_plan"
+        if isinstance(n, ast.ImportFrom) and n.module == "swarm_eval.ros.launch_plan"
         for alias in n.names
     ]
     assert all(hasattr(launch_plan, name) for name in from_plan), from_plan

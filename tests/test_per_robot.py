@@ -19,12 +19,12 @@ import rclpy
 from rclpy.experimental import EventsExecutor
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_msgs.msg import RobotCommand
 from swarm_robot import controller, topics, wire
 from swarm_robot.drops import Drops
 from swarm_robot.per_robot import PendingViews, RobotNode
-from swarm_world.medium import select
+from swarm_world.sensing.medium import select
 
 pytestmark = pytest.mark.timeout(300)
 

@@ -21,7 +21,7 @@ from PIL import Image
 from test_bag import module_domain, record_run
 
 from swarm_eval.pictures import cli, comparison, drawing, recorded, video
-from swarm_eval.steiner import steiner_tree
+from swarm_eval.scoring.steiner import steiner_tree
 
 pytestmark = pytest.mark.timeout(300)  # the module fixture runs inside the first test
 

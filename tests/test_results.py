@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from swarm_eval import comparison, figures, results
 from swarm_eval.config import load_trial, split_settings
-from swarm_eval.engine import TrialResult
+from swarm_eval.experiments import comparison, figures, results
+from swarm_eval.experiments.engine import TrialResult
 from swarm_robot.params import STRATEGIES
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""Tests of the exact Euclidean Steiner tree solver (`swarm_eval.steiner`).
+"""Tests of the exact Euclidean Steiner tree solver (`swarm_eval.scoring.steiner`).
 
 Expected values come from closed forms (Fermat point, square, regular hexagon), geometry
 arguments (collinear points, angles >= 120 degrees, terminals on an optimal tree), the Steiner
@@ -14,7 +14,13 @@ import math
 import numpy as np
 import pytest
 
-from swarm_eval.steiner import MAX_TERMINALS, SteinerTree, mst_length, steiner_length, steiner_tree
+from swarm_eval.scoring.steiner import (
+    MAX_TERMINALS,
+    SteinerTree,
+    mst_length,
+    steiner_length,
+    steiner_tree,
+)
 
 SQRT3 = math.sqrt(3.0)
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 
 SEEDS = range(5)
 

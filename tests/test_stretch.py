@@ -7,11 +7,11 @@ import pytest
 from views import build_view, hexagonal_patch
 
 from swarm_robot import controller
-from swarm_robot.critical import critical_links
-from swarm_robot.demand import demand_flow
 from swarm_robot.local_view import Broadcast
-from swarm_robot.neighbourhood import Neighbourhood
 from swarm_robot.params import ControllerParams
+from swarm_robot.rules.critical import critical_links
+from swarm_robot.rules.demand import demand_flow
+from swarm_robot.rules.neighbourhood import Neighbourhood
 
 STRETCH = ControllerParams.preset("stretch")
 R = STRETCH.radio_range

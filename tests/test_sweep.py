@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from swarm_eval import results, sweep
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments import results, sweep
+from swarm_eval.experiments.engine import Trial
 
 ARENA = 2.0
 """m: 20 robots as dense as 400 in the default 10 m arena."""

@@ -16,9 +16,9 @@ import pytest
 from processes import ros_env, start, stop
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_world.ideal import KinematicDiscs
-from swarm_world.physics import DiscPhysics
+from swarm_world.motion.physics import DiscPhysics
 
 pytestmark = pytest.mark.timeout(300)
 
@@ -222,7 +222,7 @@ def test_bad_parameters_exit_2(tmp_path, ros_domain_id):
         (["world", "--ros-args", "-p", "leaders:=9", "-p", "robots:=5"], "leaders"),
         (["robots", "--ros-args", "-p", "strategy:=fast"], "strategy"),
         (["evaluator", "--ros-args", "-p", "failure_rate:=2.0"], "failure_rate"),
-        ([sys.executable, "-m", "swarm_eval.launch", "--set", "colour=blue"], "colour"),
+        ([sys.executable, "-m", "swarm_eval.ros.launch", "--set", "colour=blue"], "colour"),
     ]:
         done = subprocess.run(
             argv, capture_output=True, text=True, env=env, timeout=60, stdin=subprocess.DEVNULL

@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 
 from swarm_robot.local_view import Broadcast
-from swarm_world.medium import Medium, _distinct
-from swarm_world.radio import components
 from swarm_world.scenario import Scenario
+from swarm_world.sensing.medium import Medium, _distinct
+from swarm_world.sensing.radio import components
 from swarm_world.world import World
 
 SCENARIO = Scenario(

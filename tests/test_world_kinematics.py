@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from swarm_world.kinematics import DriveLimits, drive, wheel_noise
-from swarm_world.radio import wrap_angle
+from swarm_world.motion.kinematics import DriveLimits, drive, wheel_noise
+from swarm_world.sensing.radio import wrap_angle
 
 LIMITS = DriveLimits(
     max_speed=1.0,

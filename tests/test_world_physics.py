@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from swarm_world.physics import COLLISION_SLOP, DiscPhysics
+from swarm_world.motion.physics import COLLISION_SLOP, DiscPhysics
 
 DT = 1 / 60
 RADIUS = 0.05

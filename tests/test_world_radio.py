@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from swarm_world.radio import components, links, relative_poses, wrap_angle
+from swarm_world.sensing.radio import components, links, relative_poses, wrap_angle
 
 RANGE, RADIUS = 1.2, 0.05
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from swarm_world.leaders import TRAJECTORIES, FixedDirections, Radial
-from swarm_world.neighbours import NeighbourTable
 from swarm_world.scenario import Scenario
+from swarm_world.sensing.neighbours import NeighbourTable
 from swarm_world.world import World
 
 SPARSE = Scenario(robots=12, leaders=5, arena=60.0, warmup_ticks=10, seed=3)

@@ -3,7 +3,7 @@
     ros2 launch swarm_eval swarm.launch.py strategy:=all robots:=400 processes:=2 bag:=run_bag
 
 Every option of swarm-launch is an argument of the same name (`--show-args` lists them); the
-nodes, their order and their parameters come from swarm_eval.launch_plan. The robots and the
+nodes, their order and their parameters come from swarm_eval.ros.launch_plan. The robots and the
 evaluator start once the recorder records the ground truth (at once without `bag`); the
 launch ends when the evaluator has written its result (log_dir/result.json), or when another
 process fails before (its name and exit code are logged). Unlike
@@ -27,7 +27,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from swarm_eval.launch_plan import RECORDER_READY, launch_arguments, run_plan
+from swarm_eval.ros.launch_plan import RECORDER_READY, launch_arguments, run_plan
 
 
 def _once_recorder_is_ready(recorder: Node, actions: list) -> RegisterEventHandler:

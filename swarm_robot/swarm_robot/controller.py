@@ -18,14 +18,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from swarm_robot import boundary, critical, demand, density, leader, thickness
-from swarm_robot.flocking import flocking_force
-from swarm_robot.gabriel import gabriel_links
 from swarm_robot.local_view import Broadcast, Heard, LocalView
-from swarm_robot.neighbourhood import Neighbourhood, kernel
 from swarm_robot.params import ControllerParams
-from swarm_robot.smoothing import smoothed
-from swarm_robot.tension import tension_force
+from swarm_robot.rules import boundary, critical, demand, density, leader, thickness
+from swarm_robot.rules.flocking import flocking_force
+from swarm_robot.rules.gabriel import gabriel_links
+from swarm_robot.rules.neighbourhood import Neighbourhood, kernel
+from swarm_robot.rules.smoothing import smoothed
+from swarm_robot.rules.tension import tension_force
 
 _LARGEST = float(np.finfo(np.float64).max)
 """What np.nan_to_num makes of an infinite command component (with its sign)."""

@@ -26,13 +26,13 @@ class ControllerParams:
         max_speed: m/s, the command is capped at this length.
     Combination: v_cmd = inertia * v + (1 - inertia) * sum_k weight_k * f_k (m/s).
         inertia: share of the current velocity kept (Olfati-Saber modified).
-        command_smoothing: share of the last command kept (swarm_robot.smoothing; 0 = off).
+        command_smoothing: share of the last command kept (swarm_robot.rules.smoothing; 0 = off).
         tick_rate: Hz, ticks per second (turns odometry's rate into a per-tick turn).
     Olfati-Saber flocking
         flock_eps: sigma-norm epsilon; flock_a, flock_b: action function gains (a <= b);
         flock_h: bump plateau (default robot_radius / radio_range);
         flock_distance: m, desired lattice distance d; flock_unit: m, the length unit of the
-        sigma-norm (see swarm_robot.flocking).
+        sigma-norm (see swarm_robot.rules.flocking).
         weight_flocking, weight_consensus: weights of the lattice term and the velocity
         consensus (averaged over neighbours).
     Boundary detection (McLurkin and Demaine)
@@ -55,12 +55,12 @@ class ControllerParams:
     Density
         density_target: robots/m^2; close_range: m, neighbours closer weigh close_weight.
         weight_density.
-    Critical-link tension (swarm_robot.critical; strategy stretch)
+    Critical-link tension (swarm_robot.rules.critical; strategy stretch)
         critical_share: a neighbour k closes a triangle over link j when |q_k - q_j| < share *
         radio_range; critical_slack: share of radio_range beyond which a critical link is
         tense; critical_gain: m/s, K of the pull K (d - c R) / (R - d); critical_cap: m/s, the
         pull's cap per link.
-    Demand flow (swarm_robot.demand; strategy stretch)
+    Demand flow (swarm_robot.rules.demand; strategy stretch)
         demand_decay: factor per hop; demand_chain_decay: factor per hop through robots that
         hold a critical link; weight_demand: m/s at demand 1.
     Stages

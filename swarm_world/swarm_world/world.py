@@ -28,13 +28,13 @@ import logging
 import numpy as np
 from numpy.typing import NDArray
 
-from swarm_world import radio
 from swarm_world.failures import Failures
-from swarm_world.kinematics import DriveLimits, drive, wheel_noise
 from swarm_world.leaders import TRAJECTORIES
-from swarm_world.neighbours import NeighbourTable
-from swarm_world.physics import DiscPhysics
+from swarm_world.motion.kinematics import DriveLimits, drive, wheel_noise
+from swarm_world.motion.physics import DiscPhysics
 from swarm_world.scenario import Scenario
+from swarm_world.sensing import radio
+from swarm_world.sensing.neighbours import NeighbourTable
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

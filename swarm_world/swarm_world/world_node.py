@@ -52,10 +52,10 @@ from swarm_robot.drops import Drops
 from swarm_robot.local_view import Broadcast, LocalView
 from swarm_robot.schema import Limit, Schema
 from swarm_world.markers import swarm_markers
-from swarm_world.medium import Medium, distinct_heard, select
-from swarm_world.physics import DiscPhysics
+from swarm_world.motion.physics import DiscPhysics
 from swarm_world.scenario import SCHEMA as SCENARIO_SCHEMA
 from swarm_world.scenario import Scenario
+from swarm_world.sensing.medium import Medium, distinct_heard, select
 from swarm_world.timing import TIMINGS, Lockstep, RealTime
 from swarm_world.world import World
 

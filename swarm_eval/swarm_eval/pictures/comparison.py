@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from swarm_eval.config import load_trial
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_eval.pictures.drawing import draw_snapshot, legend_handles
 from swarm_eval.pictures.snapshot import Snapshot, Steiner, leader_steiner
 

@@ -1,7 +1,7 @@
 """Drawing swarm states with matplotlib: one frame, a run's snapshots, a run's animation frames.
 
 Every frame is drawn by `draw_swarm`: robots as discs to scale, radio links (the world's radio
-model, swarm_world.radio.links), boundary robots and leaders (star) in their own colours,
+model, swarm_world.sensing.radio.links), boundary robots and leaders (star) in their own colours,
 failed robots as crosses where they were last seen, the Steiner tree of the leaders at the
 disconnection, the sim time in the corner, axes in metres, equal aspect, a legend.
 """
@@ -21,7 +21,7 @@ from matplotlib.lines import Line2D
 
 from swarm_eval.pictures.recorded import Run
 from swarm_eval.pictures.snapshot import Snapshot, Steiner
-from swarm_world.radio import links as radio_links
+from swarm_world.sensing.radio import links as radio_links
 
 ROBOT = "#56B4E9"
 BOUNDARY = "#E69F00"
@@ -93,8 +93,8 @@ def draw_swarm(
     """Draw one swarm state on `ax` (world frame, m).
 
     positions (n, 2); links (receiver, sender) index pairs into positions, as
-    swarm_world.radio.links returns them (each undirected link once or twice); leader_mask and
-    boundary_mask (n,) bool; failed_positions (k, 2) where failed robots were last seen;
+    swarm_world.sensing.radio.links returns them (each undirected link once or twice); leader_mask
+    and boundary_mask (n,) bool; failed_positions (k, 2) where failed robots were last seen;
     steiner (terminals, tree) or None; time: sim time (s) for the corner label; radius: robot
     body radius (m); legend: draw the legend to the right of the axes.
     """

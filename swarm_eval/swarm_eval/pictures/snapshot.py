@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_eval.steiner import SteinerTree, steiner_tree
+from swarm_eval.scoring.steiner import SteinerTree, steiner_tree
 
 Steiner = tuple[np.ndarray, SteinerTree]
 """Terminals (L, 2) m and their Steiner tree (edges index [terminals; steiner points])."""

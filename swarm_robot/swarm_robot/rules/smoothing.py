@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from swarm_robot.neighbourhood import kernel
+from swarm_robot.rules.neighbourhood import kernel
 
 
 @kernel

@@ -15,7 +15,7 @@ import time
 from dataclasses import asdict
 
 from swarm_eval.config import ArgumentParser, add_trial_arguments, load_trial, trial_overrides
-from swarm_eval.engine import Trial
+from swarm_eval.experiments.engine import Trial
 from swarm_robot.schema import INT64, ConfigError
 
 PROGRESS_PERIOD = 10.0  # s of wall time between progress lines

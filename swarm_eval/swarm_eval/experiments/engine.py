@@ -2,8 +2,8 @@
 
 Each tick: the world senses (links, relative poses, odometry), every live robot's local view
 is assembled from that and the broadcasts of the previous tick (of the tick a neighbour was
-last heard, when its messages were lost; `swarm_world.medium.Medium`), all robots decide in one
-batched call of the controller (the same code the ROS 2 robot nodes run), the world applies
+last heard, when its messages were lost; `swarm_world.sensing.medium.Medium`), all robots decide in
+one batched call of the controller (the same code the ROS 2 robot nodes run), the world applies
 the commands, and the evaluator checks connectivity on the tick's noiseless links.
 """
 
@@ -13,13 +13,13 @@ import time
 from collections.abc import Callable
 
 from swarm_eval.config import controller_params
-from swarm_eval.evaluation import Evaluator, Outcome, TrialResult, trial_result
+from swarm_eval.scoring.evaluation import Evaluator, Outcome, TrialResult, trial_result
 from swarm_robot import controller
 from swarm_robot.local_view import Broadcast
 from swarm_robot.params import ControllerParams
-from swarm_world.medium import Medium
-from swarm_world.physics import DiscPhysics
+from swarm_world.motion.physics import DiscPhysics
 from swarm_world.scenario import Scenario
+from swarm_world.sensing.medium import Medium
 from swarm_world.world import World
 
 

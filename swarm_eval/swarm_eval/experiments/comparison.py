@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import wilcoxon
 
-from swarm_eval.results import Results, Row, differing_keys, group
+from swarm_eval.experiments.results import Results, Row, differing_keys, group
 
 RESAMPLES = 10_000
 BOOTSTRAP_SEED = 0

@@ -1,7 +1,7 @@
 """`ros2 run swarm_eval evaluator`: watches ground truth and reports the disconnection.
 
 It checks every tick after warm-up with the same evaluation code as the headless engine
-(swarm_eval.evaluation), publishes a DisconnectionReport (which tells the world to stop) and
+(swarm_eval.scoring.evaluation), publishes a DisconnectionReport (which tells the world to stop) and
 writes the result JSON, with the same fields as `swarm-sim` plus the final positions. A run
 that reaches max_time connected is reported with disconnected = false. Restarted in the middle
 of a run, it simply resumes from the next ground truth it receives.
@@ -24,7 +24,7 @@ from geometry_msgs.msg import Point
 from rclpy.node import Node
 
 from swarm_eval.config import output_file
-from swarm_eval.evaluation import Evaluator, Outcome, trial_result
+from swarm_eval.scoring.evaluation import Evaluator, Outcome, trial_result
 from swarm_msgs.msg import DisconnectionReport, GroundTruth
 from swarm_robot import ros_params, topics, wire
 from swarm_robot.drops import Drops

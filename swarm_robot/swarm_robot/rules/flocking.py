@@ -23,8 +23,8 @@ import math
 import numpy as np
 
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood, kernel, segment_sum
 from swarm_robot.params import ControllerParams
+from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, segment_sum
 
 
 @kernel

@@ -27,7 +27,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, get_args, get_type_hints
 
-from swarm_eval.engine import TrialResult
+from swarm_eval.experiments.engine import TrialResult
 from swarm_robot.params import STRATEGIES, ControllerParams
 from swarm_world.scenario import Scenario
 

@@ -1,6 +1,6 @@
 """Demand flow: spare robots of the thick parts move toward the thin parts that need them.
 
-A robot with a tense critical link (swarm_robot.critical) asks for help; the request spreads
+A robot with a tense critical link (swarm_robot.rules.critical) asks for help; the request spreads
 hop by hop, weakening by a factor g (demand_decay) per hop, and by g_c (demand_chain_decay)
 through robots that hold a critical link themselves (a thin chain can only pass it on),
 
@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm_robot.critical import CriticalState
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood, kernel
 from swarm_robot.params import ControllerParams
+from swarm_robot.rules.critical import CriticalState
+from swarm_robot.rules.neighbourhood import Neighbourhood, kernel
 
 
 @kernel

@@ -6,7 +6,7 @@ seeds 0..N-1, so that every configuration sees the same initial placements).
 
 Trials run in parallel on local worker processes (default: one per core) or, with
 `--scheduler`, on a Dask distributed cluster. Each finished trial is appended to the CSV at
-once, with the hash of its full effective configuration (swarm_eval.results; the hashes'
+once, with the hash of its full effective configuration (swarm_eval.experiments.results; the hashes'
 configurations are in OUT's sidecar `<stem>.configs.json`), so an interrupted sweep loses no
 finished trial: a rerun of the same command skips every trial already in the file and runs
 only the rest, and a changed configuration is a new trial. A lock on OUT keeps a second sweep
@@ -41,8 +41,8 @@ from pathlib import Path
 from typing import TextIO
 
 from swarm_eval.config import ArgumentParser, load_trial, output_file, split_settings
-from swarm_eval.engine import Trial, TrialResult
-from swarm_eval.results import (
+from swarm_eval.experiments.engine import Trial, TrialResult
+from swarm_eval.experiments.results import (
     Key,
     ResultWriter,
     Row,
@@ -606,7 +606,7 @@ def cpu_summary(pool: LocalPool | DaskPool, trials: int, cpu: float) -> str:
 def plot(path: Path, by: list[str]) -> None:
     """The performance figure next to the CSV (over the first grid key, if any, else the
     failure rate) and the summary table on stdout."""
-    from swarm_eval.figures import performance_figure, summary_table
+    from swarm_eval.experiments.figures import performance_figure, summary_table
 
     results = load(path)
     for written in performance_figure(results, path.with_suffix(""), by):

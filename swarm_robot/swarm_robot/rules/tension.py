@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarm_robot.boundary import BoundaryState
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import kernel
+from swarm_robot.rules.boundary import BoundaryState
+from swarm_robot.rules.neighbourhood import kernel
 
 
 def tension_force(view: LocalView, state: BoundaryState) -> np.ndarray:

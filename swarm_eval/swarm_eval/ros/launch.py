@@ -35,11 +35,11 @@ from enum import Enum
 from pathlib import Path
 
 from swarm_eval import config
+from swarm_eval.bags.recorder_node import OPTIONS as RECORDER_OPTIONS
+from swarm_eval.bags.recorder_node import RecorderOptions
 from swarm_eval.config import ArgumentParser, add_trial_arguments, trial_overrides
-from swarm_eval.evaluator_node import OPTIONS as EVALUATOR_OPTIONS
-from swarm_eval.evaluator_node import EvaluatorOptions
-from swarm_eval.recorder_node import OPTIONS as RECORDER_OPTIONS
-from swarm_eval.recorder_node import RecorderOptions
+from swarm_eval.ros.evaluator_node import OPTIONS as EVALUATOR_OPTIONS
+from swarm_eval.ros.evaluator_node import EvaluatorOptions
 from swarm_robot import ros_params, topics
 from swarm_robot.params import SCHEMA as CONTROLLER_SCHEMA
 from swarm_robot.robots_node import OPTIONS as ROBOTS_OPTIONS

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
-from swarm_robot.neighbourhood import Neighbourhood, kernel, precedes, unit_component
 from swarm_robot.params import ControllerParams
+from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, precedes, unit_component
 
 
 @dataclass

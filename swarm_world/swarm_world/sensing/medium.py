@@ -9,7 +9,7 @@ The live robots' broadcasts are copied once per tick (`LocalView.own`); every li
 sender's row of that copy, gathered per field only when a rule reads it (`Heard`).
 
 With message loss, a link of age a (its last message arrived a ticks ago, see
-`swarm_world.neighbours`) hears the broadcast its receiver got then: row `sender` of the
+`swarm_world.sensing.neighbours`) hears the broadcast its receiver got then: row `sender` of the
 broadcast table of a ticks ago, which `Medium` remembers for `neighbour_timeout` ticks.
 """
 

@@ -3,7 +3,7 @@
 The launch file (launch/swarm.launch.py) is a thin adapter: it declares `launch_arguments()`,
 one per option of swarm-launch under the option's Python name (`failure_rate`, `params_file`,
 `realtime:=true`, `set:="weight_tension=4.0 weight_help=1"`, ...), and turns `run_plan` into
-launch_ros Nodes. The processes, their order and their parameters are swarm_eval.launch.plan's,
+launch_ros Nodes. The processes, their order and their parameters are swarm_eval.ros.launch.plan's,
 so `ros2 launch swarm_eval swarm.launch.py strategy:=all robots:=400 processes:=2 bag:=B`
 starts exactly what `swarm-launch --strategy all --robots 400 --processes 2 --bag B` starts.
 An empty argument means swarm-launch's default.
@@ -15,7 +15,7 @@ import argparse
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from swarm_eval import launch
+from swarm_eval.ros import launch
 from swarm_robot import topics
 from swarm_world.scenario import ConfigError
 

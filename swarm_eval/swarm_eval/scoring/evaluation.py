@@ -1,7 +1,7 @@
 """Disconnection and the paper's score.
 
-The communication graph of the live robots (range and line of sight, `swarm_world.radio`, the
-same model as the world) is watched every tick. A run's disconnection is the first tick at
+The communication graph of the live robots (range and line of sight, `swarm_world.sensing.radio`,
+the same model as the world) is watched every tick. A run's disconnection is the first tick at
 which that graph has more than one component; the first tick at which the leaders are no
 longer in one component is recorded too. At disconnection, with L the Euclidean Steiner
 minimal tree length of the leaders' positions,
@@ -9,7 +9,7 @@ minimal tree length of the leaders' positions,
     ratio_alive = L / (alive * range),   ratio_all = L / (robots * range),
 
 to compare with 0.3215, the performance of the 3.11-approximation for relay placement.
-Where and how the swarm broke is measured too (swarm_eval.diagnostics). `trial_result` turns
+Where and how the swarm broke is measured too (swarm_eval.scoring.diagnostics). `trial_result` turns
 an outcome into the TrialResult that `swarm-sim` prints and the evaluator node writes: one
 function for both ends of a run.
 """
@@ -20,10 +20,10 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from swarm_eval.diagnostics import Breakage, breakage, graph_tree_length
-from swarm_eval.steiner import steiner_length
-from swarm_world.radio import components, connected, links
+from swarm_eval.scoring.diagnostics import Breakage, breakage, graph_tree_length
+from swarm_eval.scoring.steiner import steiner_length
 from swarm_world.scenario import Scenario
+from swarm_world.sensing.radio import components, connected, links
 
 APPROXIMATION_RATIO = 1 / 3.11
 """0.3215: the 3.11-approximation of Efrat et al. for relay placement, as a ratio."""
@@ -49,7 +49,7 @@ class Outcome:
 @dataclass
 class TrialResult:
     """One trial, as `swarm-sim` prints it; the last fields say where it broke
-    (swarm_eval.diagnostics.Breakage; None when it did not)."""
+    (swarm_eval.scoring.diagnostics.Breakage; None when it did not)."""
 
     strategy: str
     robots: int

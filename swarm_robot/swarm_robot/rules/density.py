@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 
-from swarm_robot.boundary import BoundaryState
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood, kernel, segment_sum, unit_component
 from swarm_robot.params import ControllerParams
+from swarm_robot.rules.boundary import BoundaryState
+from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, segment_sum, unit_component
 
 
 def raw_density(nb: Neighbourhood, state: BoundaryState, p: ControllerParams) -> np.ndarray:

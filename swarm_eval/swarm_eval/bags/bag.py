@@ -1,7 +1,7 @@
 """Rosbag2 bags in MCAP storage, written the way `ros2 bag record -s mcap` (Jazzy) writes them.
 
 A bag is a directory DIR holding `DIR_0.mcap` and `metadata.yaml`. This module is the pure
-Python part of the recorder (swarm_eval.recorder_node) and of the recovery tool; nothing here
+Python part of the recorder (swarm_eval.bags.recorder_node) and of the recovery tool; nothing here
 needs a running ROS graph.
 
 The MCAP file (https://mcap.dev, profile `ros2`, no compression, 1 MiB chunks with message

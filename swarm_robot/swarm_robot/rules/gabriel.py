@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from swarm_robot.local_view import LocalView
-from swarm_robot.neighbourhood import Neighbourhood, kernel
+from swarm_robot.rules.neighbourhood import Neighbourhood, kernel
 
 
 def gabriel_links(view: LocalView, nb: Neighbourhood) -> np.ndarray:

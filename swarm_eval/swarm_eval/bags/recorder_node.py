@@ -4,7 +4,7 @@
                         [-p all_topics:=true] [-p flush_period:=1.0]
     recorder --bag DIR [--all-topics]        (the same, as plain arguments)
 
-The bag is what `ros2 bag record -s mcap -o DIR` writes (see swarm_eval.bag): DIR/DIR_0.mcap
+The bag is what `ros2 bag record -s mcap -o DIR` writes (see swarm_eval.bags.bag): DIR/DIR_0.mcap
 and DIR/metadata.yaml. Default topics: /clock, /swarm/ground_truth, /swarm/failures,
 /swarm/disconnection and /swarm/markers (for Foxglove, docs/foxglove_layout.json);
 `all_topics` records every visible topic it discovers, including every robot's local views
@@ -53,7 +53,7 @@ from rclpy.qos import (
 from rclpy.topic_or_service_is_hidden import topic_or_service_is_hidden
 from rclpy.utilities import remove_ros_args
 
-from swarm_eval.bag import BagError, BagWriter, qos_dict
+from swarm_eval.bags.bag import BagError, BagWriter, qos_dict
 from swarm_eval.config import output_dir
 from swarm_robot import ros_params, topics
 from swarm_robot.schema import ConfigError, Limit, Relation, Schema

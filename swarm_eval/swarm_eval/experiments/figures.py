@@ -8,7 +8,7 @@ band; the dashed line is 0.3215, the 3.11-approximation for relay placement.
 With `--by KEY` (any configuration key: a --grid key, a Scenario or controller key) the
 trials are also grouped by KEY, which becomes the x axis (one line per strategy and failure
 rate); the table has a row per group. `--compare A,B` (strategies) or `--compare KEY=A,B`
-(values) adds the paired comparison of swarm_eval.comparison.
+(values) adds the paired comparison of swarm_eval.experiments.comparison.
 
     swarm-figure results.csv --out results     # writes results.png, results.pdf, prints table
     swarm-figure results.csv --by weight_leader --compare weight_leader=1,2
@@ -29,9 +29,9 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.ticker import FormatStrFormatter
 
-from swarm_eval.comparison import comparison_table
-from swarm_eval.evaluation import APPROXIMATION_RATIO
-from swarm_eval.results import Results, Row, combined, differing_keys, group, load
+from swarm_eval.experiments.comparison import comparison_table
+from swarm_eval.experiments.results import Results, Row, combined, differing_keys, group, load
+from swarm_eval.scoring.evaluation import APPROXIMATION_RATIO
 from swarm_robot.params import STRATEGIES
 from swarm_robot.schema import ConfigError, load_yaml_text
 
@@ -269,7 +269,8 @@ BREAKAGE = (
     ("gap_robots", "robots near the gap", "{:g}"),
     ("thin_share", "share with <= 2 neighbours", "{:.2f}"),
 )
-"""Columns of swarm_eval.diagnostics summarised by `breakage_table`: name, heading, format."""
+"""Columns of swarm_eval.scoring.diagnostics summarised by `breakage_table`: name, heading,
+format."""
 
 
 def breakage_table(results: Results, by: list[str] = ()) -> str:

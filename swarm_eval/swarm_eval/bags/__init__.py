@@ -1,0 +1,1 @@
+"""Recording runs to MCAP bags, reading and recovering them."""

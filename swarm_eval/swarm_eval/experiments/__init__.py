@@ -1,0 +1,1 @@
+"""Headless trials, sweeps over them, their results and figures."""

@@ -1,0 +1,1 @@
+"""Scoring a run: Steiner trees, the paper's ratio, diagnostics."""

@@ -1,0 +1,1 @@
+"""The local rules, one module per mechanism of the controller."""

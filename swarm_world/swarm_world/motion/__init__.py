@@ -1,0 +1,1 @@
+"""How robots move: r-one kinematics and contact physics."""

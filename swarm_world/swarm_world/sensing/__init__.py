@@ -1,0 +1,1 @@
+"""What robots sense of each other: radio, line of sight, messages."""
