@@ -1,6 +1,6 @@
 """Compile the controller's kernels into numba's cache, so that no process compiles them.
 
-`make setup` runs it with --fresh whenever a module of swarm_robot/swarm_robot changed. The
+`make setup` runs it with --fresh whenever a module of swarm_robot changed. The
 kernels are compiled for the argument types of the first call and cached in `__pycache__`
 next to their source (also behind colcon's --symlink-install). numba notices a changed source
 file only for the functions defined in it, not for their callers in other modules (a kernel
@@ -22,14 +22,14 @@ import swarm_robot
 from swarm_robot import controller, wire
 from swarm_robot.params import STRATEGIES, ControllerParams
 
-CACHE = Path(swarm_robot.__file__).resolve().parent / "__pycache__"
+PACKAGE = Path(swarm_robot.__file__).resolve().parent
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fresh", action="store_true", help="delete the cache first")
     if parser.parse_args().fresh:
-        for path in (*CACHE.glob("*.nbi"), *CACHE.glob("*.nbc")):
+        for path in (*PACKAGE.rglob("__pycache__/*.nbi"), *PACKAGE.rglob("__pycache__/*.nbc")):
             path.unlink()
     start = time.perf_counter()
     for strategy in STRATEGIES:
