@@ -145,7 +145,7 @@ def test_every_executable_is_installed_by_its_package(tmp_path, world):
 
 
 def test_robots_wait_for_the_recorders_log_line():
-    recorder = (ROOT / "swarm_eval" / "swarm_eval" / "recorder_node.py").read_text()
+    recorder = (ROOT / "swarm_eval" / "swarm_eval" / "bags" / "recorder_node.py").read_text()
     assert 'f"recording {' in recorder and RECORDER_READY == "recording /swarm/ground_truth"
 
 
