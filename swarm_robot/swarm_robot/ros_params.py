@@ -158,7 +158,10 @@ def start_node(prog: str, argv: list[str] | None, make: Callable[[], N]) -> N | 
 def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executor]:
     """An executor of `nodes` (a SingleThreadedExecutor unless given) for the with-block.
     Ctrl-C and SIGTERM (KeyboardInterrupt, ExternalShutdownException) end the block quietly;
-    however it ends, the executor and the nodes are destroyed and rclpy is shut down."""
+    so does the RuntimeError that rclpy's EventsExecutor raises instead when the
+    KeyboardInterrupt hits one of its callbacks (rclpy's signal handler has shut the context
+    down by then). However it ends, the executor and the nodes are destroyed and rclpy is
+    shut down."""
     executor = executor or SingleThreadedExecutor()
     for node in nodes:
         executor.add_node(node)
@@ -166,6 +169,9 @@ def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executo
         yield executor
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        if rclpy.ok():
+            raise
     finally:
         executor.shutdown()
         for node in nodes:
