@@ -25,6 +25,9 @@ pytestmark = pytest.mark.timeout(400)
 TRIAL = {"robots": 40, "leaders": 3, "max_time": 60.0}
 """A short run that disconnects before max_time (the headless engine's `headless(**TRIAL)`)."""
 TRIAL_ARGS = ("--robots", "40", "--leaders", "3", "--max-time", "60")
+LONG_TRIAL = {"robots": 100, "leaders": 3, "max_time": 60.0}
+"""A run that lasts (2,847 ticks, ~30 s of lockstep here) while other processes try its domain."""
+LONG_TRIAL_ARGS = ("--robots", "100", "--leaders", "3", "--max-time", "60")
 PATIENT = ("--set", "step_timeout=10.0", "--set", "robot_timeout=20.0")
 """Lockstep timeouts no loaded 2-core machine reaches: no answer is lost, the run is the
 headless one (with the default 2 s a process starved while another starts loses answers)."""
@@ -83,9 +86,9 @@ def result_of(run: Launch) -> dict:
     return json.loads((run.log_dir / "result.json").read_text())
 
 
-def assert_headless(outcome: dict) -> None:
-    """The run's result is the headless engine's for TRIAL."""
-    reference, _ = headless(**TRIAL)
+def assert_headless(outcome: dict, trial: dict = TRIAL) -> None:
+    """The run's result is the headless engine's for `trial`."""
+    reference, _ = headless(**trial)
     assert outcome["disconnected"] and outcome["steps"] == reference["steps"]
     assert outcome["steiner_length"] == pytest.approx(reference["steiner_length"], abs=1e-9)
 
@@ -187,10 +190,21 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
     an evaluator of another run ignores it, the world ignores a report of another run; the
     run ends as it would alone."""
     domain, other = ros_domain_id, module_domain(ros_domain_id, 41)
-    run = Launch(tmp_path / "a", domain, *TRIAL_ARGS, *PATIENT)
+    run = Launch(tmp_path / "a", domain, *LONG_TRIAL_ARGS, *PATIENT)
     procs = []
     try:
         run.wait_running()
+        env = ros_env(domain)
+        hand = tmp_path / "hand"
+        hand.mkdir()
+        common = ["-p", "robots:=40", "-p", "leaders:=3"]
+        procs = [
+            start("world", ["world", "--ros-args", *common], hand, env),
+            start("robots", ["robots", "--ros-args", "-r", "__node:=robots_0", *common], hand, env),
+            start("evaluator", ["evaluator", "--ros-args", "-p", "run:=other"], hand, env),
+        ]
+        assert procs[0].wait(timeout=120) == 1
+        assert procs[1].wait(timeout=120) == 1
         monitor = launch.free_domain([domain, other], robots=40)
         assert monitor is not None and monitor.domain == other
         monitor.close()
@@ -204,24 +218,13 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
         assert second.returncode == 2, second.stderr
         assert f"domain {domain} is in use by another swarm" in second.stderr
         assert not (tmp_path / "b" / "world.log").exists(), "nothing started"
-        env = ros_env(domain)
-        hand = tmp_path / "hand"
-        hand.mkdir()
-        common = ["-p", "robots:=40", "-p", "leaders:=3"]
-        procs = [
-            start("world", ["world", "--ros-args", *common], hand, env),
-            start("robots", ["robots", "--ros-args", "-r", "__node:=robots_0", *common], hand, env),
-            start("evaluator", ["evaluator", "--ros-args", "-p", "run:=other"], hand, env),
-        ]
-        assert procs[0].wait(timeout=120) == 1
-        assert procs[1].wait(timeout=120) == 1
         code, _, err = run.finish()
         foreign.close()
     finally:
         run.kill()
         stop(procs)
     assert code == 0, err + run.logs()
-    assert_headless(result_of(run))
+    assert_headless(result_of(run), LONG_TRIAL)
     assert "disconnection report of run 'other' ignored" in (run.log_dir / "world.log").read_text()
     world_log = (hand / "world.log").read_text()
     assert "another world publishes /swarm/ground_truth on this domain; refusing" in world_log
