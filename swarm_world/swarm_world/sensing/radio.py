@@ -8,12 +8,15 @@ One implementation serves the world (what robots sense) and the evaluator (wheth
 global communication graph is connected).
 
 Compiled kernels (numba, ``cache=True``; plain Python under ``NUMBA_DISABLE_JIT=1``).
-Candidates: a grid of square cells of side ``>= radio_range + 2 robot_radius``; the 3 x 3
-cells around a robot hold every robot it can hear and every robot that can block one of its
-links (a blocker of ``[p_i, p_j]`` lies within ``|p_j - p_i| + robot_radius`` of ``p_i``).
-Each link ``i < j`` is tested once, from ``i``: with ``u = p_j - p_i``, ``w = p_k - p_i``
-and ``(s, perp) = (w . u, w x u) / |u|``, ``k`` blocks iff
-``(s - clip(s, 0, |u|))^2 + perp^2 < robot_radius^2``.
+Candidates of robot ``i``: the robots nearer than ``reach = (radio_range + robot_radius)
+(1 + 1e-9)``, from a grid of square cells of side ``>= reach`` (the 3 x 3 cells around
+``i``). They hold every robot ``i`` can hear and every robot that can block one of its links:
+a blocker of ``[p_i, p_j]`` lies within ``|p_j - p_i| + robot_radius`` of ``p_i``, and the
+rounded test below cannot pass for a robot farther by more than ~1e-15 relative, far inside
+the 1e-9 margin. Each link ``i < j`` is tested once, from ``i``, against all of ``i``'s
+candidates: with ``u = p_j - p_i``, ``w = p_k - p_i`` and ``(s, perp) = (w . u, w x u) / |u|``,
+``k`` blocks iff ``(s - clip(s, 0, |u|))^2 + perp^2 < robot_radius^2``. The helpers of the
+per-robot loop are inlined (``inline="always"``): a call per link costed more than its test.
 
 Rounding: ``|u|`` and ``(s, perp)`` are rounded as numpy 2.4's vectorised complex ``abs``
 and product did on an FMA machine (``_abs``, ``fma``), the formulation this module had
@@ -33,6 +36,7 @@ IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
 
 _CELLS_PER_ROBOT = 4  # the grid is coarsened beyond this many cells per robot
+_MARGIN = 1.0 + 1e-9  # widens distance bounds far beyond the test's rounding
 
 
 def fma(a: float, b: float, c: float) -> float:
@@ -92,41 +96,33 @@ def _grid(x: FloatArray, y: FloatArray, reach: float):
     return cell, columns, rows, cell_start, members
 
 
-@njit(cache=True)
-def _near(x: FloatArray, y: FloatArray, reach: float):
-    """Robots within ``reach`` of each robot: ``(start (n + 1,), other (N,), dx, dy (N,))``;
-    the entries of robot ``i`` (in cell order, ``i`` left out) are at ``start[i]:start[i + 1]``,
-    ``(dx, dy)`` is ``p_other - p_i``, m."""
-    n = len(x)
-    start = np.zeros(n + 1, np.int64)
-    if n == 0:
-        return start, start[:0], np.zeros(0), np.zeros(0)
-    cell, columns, rows, cell_start, members = _grid(x, y, reach)
-    capacity = 0
-    for i in range(n):
-        row, column = cell[i] // columns, cell[i] % columns
-        for r in range(max(row - 1, 0), min(row + 2, rows)):
-            low, high = r * columns + max(column - 1, 0), r * columns + min(column + 2, columns)
-            capacity += cell_start[high] - cell_start[low]
-    other = np.empty(capacity, np.int64)
-    dx, dy = np.empty(capacity), np.empty(capacity)
-    reach2 = reach * reach
-    size = 0
-    for i in range(n):
-        row, column = cell[i] // columns, cell[i] % columns
-        for r in range(max(row - 1, 0), min(row + 2, rows)):
-            low, high = r * columns + max(column - 1, 0), r * columns + min(column + 2, columns)
-            for m in range(cell_start[low], cell_start[high]):
-                k = members[m]
-                ox, oy = x[k] - x[i], y[k] - y[i]
-                if ox * ox + oy * oy < reach2 and k != i:
-                    other[size], dx[size], dy[size] = k, ox, oy
-                    size += 1
-        start[i + 1] = size
-    return start, other[:size], dx[:size], dy[:size]
+@njit(cache=True, inline="always")
+def _near(grid, xs: FloatArray, ys: FloatArray, me: int, reach2: float, found, dx, dy, d2) -> int:
+    """Robots within ``sqrt(reach2)`` of the robot at sorted place ``me`` (itself left out), from
+    the 3 x 3 cells around it: their sorted places into ``found``, ``p_k - p_i`` into ``dx``,
+    ``dy`` (m); returns their count. Per row of cells a pass of squared distances (``d2``),
+    then a compaction without branches."""
+    cell, columns, rows, cell_start = grid
+    row, column = cell[me] // columns, cell[me] % columns
+    xi, yi = xs[me], ys[me]
+    count = 0
+    for r in range(max(row - 1, 0), min(row + 2, rows)):
+        first = cell_start[r * columns + max(column - 1, 0)]
+        last = cell_start[r * columns + min(column + 2, columns)]
+        for m in range(first, last):
+            ox, oy = xs[m] - xi, ys[m] - yi
+            d2[m - first] = ox * ox + oy * oy
+        if first <= me < last:
+            d2[me - first] = np.inf
+        for m in range(first, last):
+            found[count] = m
+            count += d2[m - first] < reach2
+    for f in range(count):
+        dx[f], dy[f] = xs[found[f]] - xi, ys[found[f]] - yi
+    return count
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _blocked(
     dx: FloatArray,
     dy: FloatArray,
@@ -151,45 +147,74 @@ def _blocked(
     return count > 0
 
 
+@njit(cache=True, inline="always")
+def _visible(i, ids, found, dx, dy, count, radio_range, robot_radius, up, size) -> int:
+    """Append to ``up[size:]`` the robots ``j > i`` among robot ``i``'s ``count`` candidates
+    (ids ``ids[found]``, offsets ``dx``, ``dy``) that ``i`` hears, ascending; returns the new
+    size."""
+    low = size
+    for e in range(count):
+        j = ids[found[e]]
+        if j < i:
+            continue
+        length = _abs(dx[e], dy[e])
+        if length < radio_range and not _blocked(dx, dy, 0, count, e, length, robot_radius):
+            f = size
+            while f > low and up[f - 1] > j:
+                up[f] = up[f - 1]
+                f -= 1
+            up[f] = j
+            size += 1
+    return size
+
+
+@njit(cache=True)
+def _directed(up_start: IntArray, up: IntArray):
+    """``(receiver, sender)`` sorted by receiver, then sender, from each robot ``i``'s heard
+    robots ``j > i`` at ``up[up_start[i]:up_start[i + 1]]``, ascending."""
+    n = len(up_start) - 1
+    degree = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        degree[i + 1] += up_start[i + 1] - up_start[i]
+        for f in range(up_start[i], up_start[i + 1]):
+            degree[up[f] + 1] += 1
+    fill = np.cumsum(degree)[:-1]
+    receiver = np.empty(2 * up_start[n], np.int64)
+    sender = np.empty_like(receiver)
+    for i in range(n):  # the rows below i hold i already: append i's own, then i to theirs
+        for f in range(up_start[i], up_start[i + 1]):
+            j = up[f]
+            receiver[fill[i]], sender[fill[i]] = i, j
+            receiver[fill[j]], sender[fill[j]] = j, i
+            fill[i] += 1
+            fill[j] += 1
+    return receiver, sender
+
+
 @njit(cache=True)
 def _links(x: FloatArray, y: FloatArray, radio_range: float, robot_radius: float):
     """``links`` for positions ``x``, ``y`` (n,): each link ``i < j`` is tested from ``i``
-    against all of ``i``'s other candidates."""
-    start, other, dx, dy = _near(x, y, radio_range + 2.0 * robot_radius)
+    against i's candidates (robots nearer than ``radio_range + robot_radius``)."""
     n = len(x)
-    visible = np.zeros(len(other), np.bool_)
-    degree = np.zeros(n + 1, np.int64)
+    up_start = np.zeros(n + 1, np.int64)
+    if n == 0:
+        return _directed(up_start, up_start[:0])
+    reach = (radio_range + robot_radius) * _MARGIN
+    cell, columns, rows, cell_start, members = _grid(x, y, reach)
+    grid = (cell[members], columns, rows, cell_start)
+    xs, ys = x[members], y[members]
+    place = np.empty(n, np.int64)
+    place[members] = np.arange(n)
+    found, dx, dy, d2 = np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty(n)
+    up = np.empty(8 * n, np.int64)
     for i in range(n):
-        first, last = start[i], start[i + 1]
-        for e in range(first, last):
-            j = other[e]
-            if j < i:
-                continue
-            length = _abs(dx[e], dy[e])
-            if length >= radio_range:
-                continue
-            if not _blocked(dx, dy, first, last, e, length, robot_radius):
-                visible[e] = True
-                degree[i + 1] += 1
-                degree[j + 1] += 1
-    fill = np.cumsum(degree)[:-1]
-    receiver = np.empty(degree.sum(), np.int64)
-    sender = np.empty_like(receiver)
-    for i in range(n):  # senders below i are in i's rows already; append the others, sorted
-        low = fill[i]
-        for e in range(start[i], start[i + 1]):
-            if visible[e]:
-                j, f = other[e], fill[i]
-                while f > low and sender[f - 1] > j:
-                    sender[f] = sender[f - 1]
-                    f -= 1
-                sender[f] = j
-                fill[i] += 1
-        for f in range(low, fill[i]):
-            j = sender[f]
-            receiver[f], receiver[fill[j]], sender[fill[j]] = i, j, i
-            fill[j] += 1
-    return receiver, sender
+        count = _near(grid, xs, ys, place[i], reach * reach, found, dx, dy, d2)
+        if up_start[i] + count > len(up):
+            up = np.concatenate((up, np.empty(len(up) + count, np.int64)))
+        up_start[i + 1] = _visible(
+            i, members, found, dx, dy, count, radio_range, robot_radius, up, up_start[i]
+        )
+    return _directed(up_start, up)
 
 
 def links(
