@@ -16,7 +16,7 @@ rounded test below cannot pass for a robot farther by more than ~1e-15 relative,
 the 1e-9 margin. Each link ``i < j`` is tested once, from ``i``, against all of ``i``'s
 candidates: with ``u = p_j - p_i``, ``w = p_k - p_i`` and ``(s, perp) = (w . u, w x u) / |u|``,
 ``k`` blocks iff ``(s - clip(s, 0, |u|))^2 + perp^2 < robot_radius^2``. The helpers of the
-per-robot loop are inlined (``inline="always"``): a call per link costed more than its test.
+per-robot loop are inlined (``inline="always"``): a call per link cost more than its test.
 
 Rounding: ``|u|`` and ``(s, perp)`` are rounded as numpy 2.4's vectorised complex ``abs``
 and product did on an FMA machine (``_abs``, ``fma``), the formulation this module had
@@ -97,12 +97,13 @@ def _grid(x: FloatArray, y: FloatArray, reach: float):
 
 
 @njit(cache=True, inline="always")
-def _near(grid, xs: FloatArray, ys: FloatArray, me: int, reach2: float, found, dx, dy, d2) -> int:
+def _near(grid, xs: FloatArray, ys: FloatArray, me: int, reach2: float, scratch) -> int:
     """Robots within ``sqrt(reach2)`` of the robot at sorted place ``me`` (itself left out), from
     the 3 x 3 cells around it: their sorted places into ``found``, ``p_k - p_i`` into ``dx``,
-    ``dy`` (m); returns their count. Per row of cells a pass of squared distances (``d2``),
-    then a compaction without branches."""
+    ``dy`` (m) of ``scratch``; returns their count. Per row of cells a pass of squared
+    distances (``d2``), then a compaction without branches."""
     cell, columns, rows, cell_start = grid
+    found, _, dx, dy, d2, _ = scratch
     row, column = cell[me] // columns, cell[me] % columns
     xi, yi = xs[me], ys[me]
     count = 0
@@ -148,22 +149,28 @@ def _blocked(
 
 
 @njit(cache=True, inline="always")
-def _visible(i, ids, found, dx, dy, count, radio_range, robot_radius, up, size) -> int:
+def _visible(i, ids, scratch, count, radio_range, robot_radius, up, size) -> int:
     """Append to ``up[size:]`` the robots ``j > i`` among robot ``i``'s ``count`` candidates
-    (ids ``ids[found]``, offsets ``dx``, ``dy``) that ``i`` hears, ascending; returns the new
-    size."""
-    low = size
+    (``_near``'s ``scratch``: ids ``ids[found]``, offsets ``dx``, ``dy``) that ``i`` hears,
+    ascending; returns the new size. The candidates ``j > i`` (into ``later``) and their
+    distances (``length``) come first, in passes of their own, so that their divisions and
+    square roots overlap."""
+    found, later, dx, dy, _, length = scratch
+    later_count = 0
     for e in range(count):
-        j = ids[found[e]]
-        if j < i:
-            continue
-        length = _abs(dx[e], dy[e])
-        if length < radio_range and not _blocked(dx, dy, 0, count, e, length, robot_radius):
-            f = size
-            while f > low and up[f - 1] > j:
-                up[f] = up[f - 1]
-                f -= 1
-            up[f] = j
+        later[later_count] = e
+        later_count += ids[found[e]] > i
+    for f in range(later_count):
+        length[f] = _abs(dx[later[f]], dy[later[f]])
+    low = size
+    for f in range(later_count):
+        e = later[f]
+        if length[f] < radio_range and not _blocked(dx, dy, 0, count, e, length[f], robot_radius):
+            j, g = ids[found[e]], size
+            while g > low and up[g - 1] > j:
+                up[g] = up[g - 1]
+                g -= 1
+            up[g] = j
             size += 1
     return size
 
@@ -205,14 +212,15 @@ def _links(x: FloatArray, y: FloatArray, radio_range: float, robot_radius: float
     xs, ys = x[members], y[members]
     place = np.empty(n, np.int64)
     place[members] = np.arange(n)
-    found, dx, dy, d2 = np.empty(n, np.int64), np.empty(n), np.empty(n), np.empty(n)
+    found, later = np.empty(n, np.int64), np.empty(n, np.int64)
+    scratch = (found, later, np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     up = np.empty(8 * n, np.int64)
     for i in range(n):
-        count = _near(grid, xs, ys, place[i], reach * reach, found, dx, dy, d2)
+        count = _near(grid, xs, ys, place[i], reach * reach, scratch)
         if up_start[i] + count > len(up):
             up = np.concatenate((up, np.empty(len(up) + count, np.int64)))
         up_start[i + 1] = _visible(
-            i, members, found, dx, dy, count, radio_range, robot_radius, up, up_start[i]
+            i, members, scratch, count, radio_range, robot_radius, up, up_start[i]
         )
     return _directed(up_start, up)
 
