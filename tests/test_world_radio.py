@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from swarm_world.sensing.radio import components, links, relative_poses, wrap_angle
+from swarm_world.sensing.radio import _abs, _blocked, components, links, relative_poses, wrap_angle
 
 RANGE, RADIUS = 1.2, 0.05
 
@@ -32,6 +32,78 @@ def brute_force(positions, radio_range, radius):
     ok = (np.sqrt(uu) < radio_range) & ~hit.any(axis=2)
     ok[index, index] = False
     return [(i, j) for i, j in zip(*np.nonzero(ok), strict=True)]
+
+
+def unpruned(positions, radio_range, radius):
+    """Every pair ``i < j``, tested from ``i`` against every other robot with the module's own
+    rounded test (``_abs``, ``_blocked``): no grid and no pruning, so that ``links`` must give
+    exactly these pairs (both directions), bit for bit."""
+    n = len(positions)
+    found = []
+    for i in range(n):
+        others = np.delete(np.arange(n), i)
+        dx = positions[others, 0] - positions[i, 0]
+        dy = positions[others, 1] - positions[i, 1]
+        for e in np.flatnonzero(others > i):
+            length = _abs(dx[e], dy[e])
+            if length < radio_range and not _blocked(dx, dy, 0, n - 1, e, length, radius):
+                found += [(i, int(others[e])), (int(others[e]), i)]
+    return sorted(found)
+
+
+def rows_with_rim_blockers():
+    """Collinear rows of robots (blockers on the segments), beside them robots exactly one
+    radius from a row (on the rim of its segments) and at the row's ends one radius beyond the
+    last robot and one radius short of the candidate reach."""
+    row = np.arange(0.0, 3.0, 0.3)
+    line = np.column_stack((row, np.zeros_like(row)))
+    rim = np.column_stack((row[1:-1] + 0.15, np.full(len(row) - 2, RADIUS)))
+    ends = [[row[-1] + RADIUS, 0.0], [-1.2 - RADIUS, 0.0], [-1.2 + 1e-12, 0.0]]
+    diagonal = np.arange(6)[:, None] * [0.4, 0.3] + [0.0, 1.0]
+    return np.vstack((line, rim, ends, diagonal))
+
+
+def lattice(side, spacing):
+    """A square lattice of ``side`` x ``side`` robots: many pairs exactly aligned."""
+    return np.stack(np.meshgrid(np.arange(side), np.arange(side)), -1).reshape(-1, 2) * spacing
+
+
+def end_caps():
+    """Links just short of the range, each with a blocker beyond its far end: within a radius
+    of that end on the axis (at the candidate reach of the near end), off the axis, and
+    exactly on the rim; trios 10 m apart, at several angles."""
+    trios = []
+    for k, angle in enumerate(np.linspace(0.0, 2.0 * np.pi, 7)[:-1]):
+        axis = np.array([np.cos(angle), np.sin(angle)])
+        normal = np.array([-axis[1], axis[0]])
+        near, length = np.array([10.0 * k, 0.0]), RANGE - 1e-13
+        beyond = [RANGE + RADIUS - 2e-13, 0.0], [length + 0.03, 0.039], [length, RADIUS]
+        for along, across in beyond:
+            trios.append([near, near + length * axis, near + along * axis + across * normal])
+            near = near + [0.0, 10.0]
+    return np.vstack(trios)
+
+
+CONFIGURATIONS = {
+    "end-caps": end_caps(),
+    "random-dense": np.random.default_rng(7).uniform(0.0, 2.0, (60, 2)),
+    "random-sparse": np.random.default_rng(8).uniform(-3.0, 3.0, (60, 2)),
+    "rows-and-rims": rows_with_rim_blockers(),
+    "square-lattice": lattice(7, 0.4),
+    "hex-lattice": np.column_stack(
+        (
+            (np.arange(49) % 7 + 0.5 * (np.arange(49) // 7 % 2)) * 0.6,
+            np.arange(49) // 7 * 0.6 * np.sqrt(3.0) / 2.0,
+        )
+    ),
+    "far-robot": np.vstack((np.random.default_rng(9).uniform(0.0, 3.0, (40, 2)), [[1e6, -1e6]])),
+}
+
+
+@pytest.mark.parametrize("name", CONFIGURATIONS)
+def test_pruned_links_equal_the_unpruned_test(name):
+    positions = CONFIGURATIONS[name]
+    assert pairs(positions) == unpruned(positions, RANGE, RADIUS)
 
 
 def test_range_is_strict():
