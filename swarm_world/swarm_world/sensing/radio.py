@@ -98,10 +98,11 @@ def _grid(x: FloatArray, y: FloatArray, reach: float):
 
 @njit(cache=True, inline="always")
 def _near(grid, xs: FloatArray, ys: FloatArray, me: int, reach2: float, scratch) -> int:
-    """Robots within ``sqrt(reach2)`` of the robot at sorted place ``me`` (itself left out), from
-    the 3 x 3 cells around it: their sorted places into ``found``, ``p_k - p_i`` into ``dx``,
-    ``dy`` (m) of ``scratch``; returns their count. Per row of cells a pass of squared
-    distances (``d2``), then a compaction without branches."""
+    """Robots within ``sqrt(reach2)`` of the robot at sorted place ``me`` (itself left out),
+    from the 3 x 3 cells around it (``grid``: each sorted place's cell, columns, rows,
+    cell_start): their sorted places into ``found``, ``p_k - p_i`` into ``dx``, ``dy`` (m) of
+    ``scratch``; returns their count. Per row of cells a pass of squared distances (``d2``),
+    then a compaction without branches."""
     cell, columns, rows, cell_start = grid
     found, _, dx, dy, d2, _ = scratch
     row, column = cell[me] // columns, cell[me] % columns
@@ -212,7 +213,7 @@ def _links(x: FloatArray, y: FloatArray, radio_range: float, robot_radius: float
     xs, ys = x[members], y[members]
     place = np.empty(n, np.int64)
     place[members] = np.arange(n)
-    found, later = np.empty(n, np.int64), np.empty(n, np.int64)
+    found, later = np.empty(n, np.int64), np.empty(n, np.int64)  # see _near and _visible
     scratch = (found, later, np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     up = np.empty(8 * n, np.int64)
     for i in range(n):
