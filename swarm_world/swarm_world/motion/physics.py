@@ -22,7 +22,9 @@ discrete-time solver, discs meeting at relative speed ``u`` overlap by up to ``u
 the step in which the contact appears.
 
 Bulk access uses ``pymunk.batch`` (records in Chipmunk's native body order); the order is
-re-read after every removal and mapped to our order (creation order of the live bodies).
+re-read after every removal and mapped to our order (creation order of the live bodies) by
+two compiled kernels, one packing the drive records and one unpacking the state; the drive
+records live in one buffer that pymunk reads in place, replaced only after a removal.
 """
 
 import math
@@ -30,6 +32,7 @@ import math
 import numpy as np
 import pymunk
 import pymunk.batch as batch
+from numba import njit
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
@@ -48,6 +51,21 @@ _STATE = (
     | batch.BodyFields.ANGULAR_VELOCITY
 )
 _DRIVE = batch.BodyFields.FORCE | batch.BodyFields.TORQUE
+_STATE_LAYOUT, _DRIVE_LAYOUT = batch.get_body_layout(_STATE), batch.get_body_layout(_DRIVE)
+_STATE_STRIDE, _DRIVE_STRIDE = _STATE_LAYOUT.float_stride, _DRIVE_LAYOUT.float_stride
+_STATE_OFFSETS = tuple(
+    _STATE_LAYOUT[field][0]
+    for field in (
+        batch.BodyFields.POSITION,
+        batch.BodyFields.ANGLE,
+        batch.BodyFields.VELOCITY,
+        batch.BodyFields.ANGULAR_VELOCITY,
+    )
+)
+_DRIVE_OFFSETS = (
+    _DRIVE_LAYOUT[batch.BodyFields.FORCE][0],
+    _DRIVE_LAYOUT[batch.BodyFields.TORQUE][0],
+)
 
 
 class DiscPhysics:
@@ -73,16 +91,22 @@ class DiscPhysics:
             shape.elasticity = math.sqrt(PAIR_RESTITUTION)
             self.space.add(body, shape)
             self.bodies.append(body)
-        self._state_layout = batch.get_body_layout(_STATE)
-        self._drive_layout = batch.get_body_layout(_DRIVE)
         self._buffer = batch.Buffer()
-        self._native = self._native_order()
+        self._drive = batch.Buffer()
         self._command_v = np.zeros((len(self.bodies), 2))
         self._command_w = np.zeros(len(self.bodies))
-        self._state = self._read_state()
+        self._reorder()
 
     def __len__(self) -> int:
         return len(self.bodies)
+
+    def _reorder(self) -> None:
+        """After a change of the live bodies: map Chipmunk's order to ours, give pymunk a new
+        drive record buffer and read the state."""
+        self._native = self._native_order()
+        self._records = np.zeros((len(self.bodies), _DRIVE_STRIDE))
+        self._drive.set_float_buf(self._records.reshape(-1))
+        self._state = self._read_state()
 
     def _native_order(self) -> IntArray:
         """(n,) our index of each body, in Chipmunk's iteration order."""
@@ -102,41 +126,40 @@ class DiscPhysics:
     def step(self, dt: float) -> None:
         """Advance by ``dt`` seconds, driving every body toward its commanded motion."""
         _, _, v_now, w_now = self._state
-        layout = self._drive_layout
-        records = np.empty((len(self.bodies), layout.float_stride))
-        f_off = layout[batch.BodyFields.FORCE][0]
-        records[:, f_off : f_off + 2] = (MASS / dt * (self._command_v - v_now))[self._native]
-        torque = self.moment / dt * (self._command_w - w_now)
-        records[:, layout[batch.BodyFields.TORQUE][0]] = torque[self._native]
-        updates = batch.Buffer()
-        updates.set_float_buf(records.reshape(-1))
-        batch.set_space_bodies(self.space, _DRIVE, updates)
+        _pack_drive(
+            self._records,
+            self._native,
+            MASS / dt,
+            self._command_v,
+            v_now,
+            self.moment / dt,
+            self._command_w,
+            w_now,
+            *_DRIVE_OFFSETS,
+        )
+        batch.set_space_bodies(self.space, _DRIVE, self._drive)
         self.space.step(dt)
         self._state = self._read_state()
 
     def state(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """``(positions (n, 2) m, headings (n,) rad, velocities (n, 2) m/s, omega (n,) rad/s)``.
 
-        Headings are the bodies' accumulated angles (not wrapped).
+        Headings are the bodies' accumulated angles (not wrapped). The arrays are read-only
+        and new after every step and removal, so a caller may keep them without a copy.
         """
-        return tuple(value.copy() for value in self._state)
+        return self._state
 
     def _read_state(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """``state`` read from pymunk (once after each change: one batch read per tick)."""
         self._buffer.clear()
         batch.get_space_bodies(self.space, _STATE, self._buffer)
-        layout = self._state_layout
         native = np.frombuffer(self._buffer.float_buf(), dtype=np.float64)
-        records = np.empty((len(self.bodies), layout.float_stride))
-        records[self._native] = native.reshape(len(self.bodies), layout.float_stride)
-        p_off = layout[batch.BodyFields.POSITION][0]
-        v_off = layout[batch.BodyFields.VELOCITY][0]
-        return (
-            records[:, p_off : p_off + 2],
-            records[:, layout[batch.BodyFields.ANGLE][0]],
-            records[:, v_off : v_off + 2],
-            records[:, layout[batch.BodyFields.ANGULAR_VELOCITY][0]],
+        state = _unpack_state(
+            native.reshape(len(self.bodies), _STATE_STRIDE), self._native, *_STATE_OFFSETS
         )
+        for value in state:
+            value.flags.writeable = False
+        return state
 
     def remove(self, indices: IntArray) -> None:
         """Remove the bodies at ``indices`` (into the current live arrays) and their shapes."""
@@ -149,5 +172,43 @@ class DiscPhysics:
         keep = np.array([k not in doomed for k in range(len(self.bodies))], dtype=bool)
         self.bodies = [b for b, kept in zip(self.bodies, keep, strict=True) if kept]
         self._command_v, self._command_w = self._command_v[keep], self._command_w[keep]
-        self._native = self._native_order()
-        self._state = self._read_state()
+        self._reorder()
+
+
+@njit(cache=True, error_model="numpy")
+def _pack_drive(
+    records: FloatArray,
+    native: IntArray,
+    force_scale: float,
+    command_v: FloatArray,
+    v_now: FloatArray,
+    torque_scale: float,
+    command_w: FloatArray,
+    w_now: FloatArray,
+    force: int,
+    torque: int,
+) -> None:
+    """Fill the drive records (Chipmunk's order, ``native``): ``f = m / dt (v_cmd - v)`` and
+    ``tau = I / dt (w_cmd - w)``, with ``force_scale = m / dt``, ``torque_scale = I / dt``."""
+    for k in range(len(native)):
+        i = native[k]
+        records[k, force] = force_scale * (command_v[i, 0] - v_now[i, 0])
+        records[k, force + 1] = force_scale * (command_v[i, 1] - v_now[i, 1])
+        records[k, torque] = torque_scale * (command_w[i] - w_now[i])
+
+
+@njit(cache=True, error_model="numpy")
+def _unpack_state(
+    records: FloatArray, native: IntArray, position: int, angle: int, velocity: int, omega: int
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The state records (Chipmunk's order, ``native``) as ``state`` arrays in our order."""
+    n = len(native)
+    positions, angles = np.empty((n, 2)), np.empty(n)
+    velocities, turn_rates = np.empty((n, 2)), np.empty(n)
+    for k in range(n):
+        i = native[k]
+        positions[i, 0], positions[i, 1] = records[k, position], records[k, position + 1]
+        angles[i] = records[k, angle]
+        velocities[i, 0], velocities[i, 1] = records[k, velocity], records[k, velocity + 1]
+        turn_rates[i] = records[k, omega]
+    return positions, angles, velocities, turn_rates
