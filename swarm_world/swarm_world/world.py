@@ -24,13 +24,15 @@ to ``neighbour_timeout`` ticks with what it last received (``neighbours.Neighbou
 
 import dataclasses
 import logging
+import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from swarm_world.failures import Failures
 from swarm_world.leaders import TRAJECTORIES
-from swarm_world.motion.kinematics import DriveLimits, drive, wheel_noise
+from swarm_world.motion.kinematics import DriveLimits, actuate, wheel_noise
 from swarm_world.motion.physics import DiscPhysics
 from swarm_world.scenario import Scenario
 from swarm_world.sensing import radio
@@ -72,11 +74,39 @@ class GroundTruth:
 
 
 def _rotate(vectors: FloatArray, angles: FloatArray) -> FloatArray:
-    """(k, 2) vectors rotated counter-clockwise by ``angles`` (k,), rad."""
-    c, s = np.cos(angles), np.sin(angles)
-    return np.column_stack(
-        (c * vectors[:, 0] - s * vectors[:, 1], s * vectors[:, 0] + c * vectors[:, 1])
-    )
+    """(k, 2) vectors rotated counter-clockwise by ``angles`` (k,), rad (numpy's cos and sin)."""
+    return _rotated(vectors, np.cos(angles), np.sin(angles))
+
+
+@njit(cache=True, error_model="numpy")
+def _rotated(vectors: FloatArray, cos: FloatArray, sin: FloatArray) -> FloatArray:
+    """``_rotate`` after the cosines and sines."""
+    rotated = np.empty((len(vectors), 2))
+    for k in range(len(vectors)):
+        x, y = vectors[k, 0], vectors[k, 1]
+        rotated[k, 0], rotated[k, 1] = cos[k] * x - sin[k] * y, sin[k] * x + cos[k] * y
+    return rotated
+
+
+@njit(cache=True, error_model="numpy")
+def _capped(
+    commands: FloatArray, norm: FloatArray, cap: float
+) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.bool_], bool]:
+    """Commands (m, 2) of norms ``norm`` (m,) with non-finite rows zeroed and norms capped
+    at ``cap``: ``(capped, non-finite rows, rows above cap, whether any row was either)``."""
+    m = len(commands)
+    capped = np.empty((m, 2))
+    bad, fast = np.zeros(m, np.bool_), np.zeros(m, np.bool_)
+    for k in range(m):
+        x, y = commands[k, 0], commands[k, 1]
+        if not (math.isfinite(x) and math.isfinite(y)):
+            bad[k] = True
+            capped[k, 0], capped[k, 1] = 0.0, 0.0
+            continue
+        fast[k] = norm[k] > cap * (1.0 + 1e-9)
+        scale = min(1.0, cap / max(norm[k], 1e-300))
+        capped[k, 0], capped[k, 1] = x * scale, y * scale
+    return capped, bad, fast, bool(bad.any() or fast.any())
 
 
 class World:
@@ -143,12 +173,12 @@ class World:
 
     def _leader_velocity(self) -> FloatArray:
         """(L, 2) scripted world-frame leader velocity, capped at leader_speed, m/s; computed
-        once per tick and positions (``sense`` and ``step`` of a tick share it)."""
+        once per tick and positions (``sense`` and ``step`` of a tick share it, read only)."""
         tick, positions, velocity = self._leader_cache
         if tick != self.tick or positions is not self.positions:
             velocity = self._trajectory_velocity()
             self._leader_cache = (self.tick, self.positions, velocity)
-        return velocity.copy()
+        return velocity
 
     def _trajectory_velocity(self) -> FloatArray:
         assert self._leader_start is not None
@@ -239,16 +269,15 @@ class World:
     def _sanitise(self, commands: FloatArray) -> FloatArray:
         """(m, 2) commands with non-finite rows zeroed and norms capped at max_speed, each
         logged once per robot id."""
-        cmd = np.array(commands, dtype=np.float64)
+        cmd = np.ascontiguousarray(commands, dtype=np.float64)
         if cmd.shape != (len(self.ids), 2):
             raise ValueError(f"commands: expected shape {(len(self.ids), 2)}, got {cmd.shape}")
-        bad = ~np.isfinite(cmd).all(axis=1)
-        self._warn_once(bad, "non-finite motion command replaced by zero")
-        cmd[bad] = 0.0
-        norm = np.hypot(cmd[:, 0], cmd[:, 1])
         cap = self.scenario.max_speed
-        self._warn_once(norm > cap * (1.0 + 1e-9), f"motion command above {cap:g} m/s clamped")
-        return cmd * np.minimum(1.0, cap / np.maximum(norm, 1e-300))[:, None]
+        cmd, bad, fast, flagged = _capped(cmd, np.hypot(cmd[:, 0], cmd[:, 1]), cap)
+        if flagged:
+            self._warn_once(bad, "non-finite motion command replaced by zero")
+            self._warn_once(fast, f"motion command above {cap:g} m/s clamped")
+        return cmd
 
     def _warn_once(self, rows: np.ndarray, problem: str) -> None:
         """Log `problem` for the robots of the live rows `rows` not yet warned about it."""
@@ -263,18 +292,10 @@ class World:
         of the robots that failed (and were removed) in this tick."""
         s = self.scenario
         cmd = self._sanitise(commands)
-        f_speed, f_turn = wheel_noise(self._actuation_rng, s.robots, s.speed_noise, s.turn_noise)
-        ids = self.ids
-        driven = ~((ids < s.leaders) & self.scripted)
-        speed, turn = drive(self._speed[ids], self._turn[ids], cmd, self.limits)
-        self._speed[ids[driven]], self._turn[ids[driven]] = speed[driven], turn[driven]
-        applied = speed * f_speed[ids]
-        facing = np.column_stack((np.cos(self.headings), np.sin(self.headings)))
-        velocity = applied[:, None] * facing
-        omega = turn * f_turn[ids]
-        if self.scripted:
-            velocity[: s.leaders] = self._leader_velocity()
-            omega[: s.leaders] = 0.0
+        factors = wheel_noise(self._actuation_rng, s.robots, s.speed_noise, s.turn_noise)
+        fixed = self._leader_velocity() if self.scripted else np.zeros((0, 2))
+        motor = (self._speed, self._turn)
+        velocity, omega = actuate(motor, self.ids, cmd, factors, self.headings, fixed, self.limits)
         self.physics.set_velocities(velocity, omega)
         self.physics.step(1.0 / s.tick_rate)
         self._read_physics()

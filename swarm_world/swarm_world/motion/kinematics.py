@@ -61,23 +61,55 @@ def drive(
     new forward speed, m/s, and turn rate, rad/s. The bearing and norm of ``desired`` are
     numpy's (its vectorised arctan2 and hypot), the rest is the compiled ``_drive``.
     """
-    alpha = np.arctan2(desired[:, 1], desired[:, 0])
-    norm = np.hypot(desired[:, 0], desired[:, 1])
     return _drive(
         np.asarray(speed, np.float64),
         np.asarray(turn_rate, np.float64),
-        alpha,
-        norm,
+        *_polar(desired),
         *limits.values,
     )
 
 
-@njit(cache=True)
-def _drive(
-    speed: FloatArray,
-    turn_rate: FloatArray,
-    alpha: FloatArray,
-    norm: FloatArray,
+def actuate(
+    motor: tuple[FloatArray, FloatArray],
+    ids: NDArray[np.int64],
+    desired: FloatArray,
+    factors: tuple[FloatArray, FloatArray],
+    headings: FloatArray,
+    fixed: FloatArray,
+    limits: DriveLimits,
+) -> tuple[FloatArray, FloatArray]:
+    """The motion applied in one tick: world-frame velocities (m, 2), m/s, and turn rates
+    (m,), rad/s, of the m robots ``ids`` (ascending global ids) at ``headings`` (m,), rad.
+
+    The motor state ``motor = (speed, turn_rate)``, (robots,) each by global id, steps under
+    the desired vectors (m, 2) as in ``drive`` and is updated in place; the applied motion is
+    ``(v f_v (cos h, sin h), w f_w)`` with ``factors = (f_v, f_w)`` (robots,) from
+    ``wheel_noise``. The first ``len(fixed)`` rows instead move at ``fixed`` (k, 2) without
+    turning, and their motor state is left as it is (the scripted leaders).
+    """
+    return _actuate(
+        *motor,
+        ids,
+        *_polar(desired),
+        *factors,
+        np.cos(headings),
+        np.sin(headings),
+        fixed,
+        *limits.values,
+    )
+
+
+def _polar(desired: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Bearings (n,), rad, and norms (n,) of the vectors ``desired`` (n, 2), by numpy."""
+    return np.arctan2(desired[:, 1], desired[:, 0]), np.hypot(desired[:, 0], desired[:, 1])
+
+
+@njit(cache=True, error_model="numpy")
+def _motor(
+    speed: float,
+    turn_rate: float,
+    alpha: float,
+    norm: float,
     max_speed: float,
     max_accel: float,
     max_brake: float,
@@ -86,26 +118,66 @@ def _drive(
     turn_gain: float,
     drive_angle: float,
     dt: float,
+) -> tuple[float, float]:
+    """Steps 1-4 of the module docstring for one robot with the desired vector at bearing
+    ``alpha``, rad, of norm ``norm``, m/s: the new ``(speed, turn_rate)``."""
+    backward = abs(alpha) > np.pi / 2
+    error = alpha - math.copysign(np.pi, alpha) if backward else alpha
+    target = 0.0
+    if abs(error) < drive_angle:
+        magnitude = min(norm, max_speed)
+        target = -magnitude if backward else magnitude
+    goal = 0.0 if speed * target < 0.0 else target
+    limit = max_accel if abs(goal) > abs(speed) else max_brake
+    new_speed = speed + min(max(goal - speed, -limit), limit)
+    size = abs(error)
+    rate = min(min(turn_gain * size, math.sqrt(2.0 * max_turn_accel / dt * size)), max_turn_rate)
+    step = math.copysign(rate, error) - turn_rate
+    return new_speed, turn_rate + min(max(step, -max_turn_accel), max_turn_accel)
+
+
+@njit(cache=True, error_model="numpy")
+def _drive(
+    speed: FloatArray,
+    turn_rate: FloatArray,
+    alpha: FloatArray,
+    norm: FloatArray,
+    *limits: float,
 ) -> tuple[FloatArray, FloatArray]:
-    """Steps 1-4 of the module docstring for desired vectors at bearings ``alpha`` (n,), rad,
-    of norms ``norm`` (n,), m/s."""
+    """``_motor`` of every robot: the new ``(speed, turn_rate)``, (n,) each."""
     new_speed, new_turn = np.empty_like(speed), np.empty_like(speed)
-    turn_limit = 2.0 * max_turn_accel / dt
     for k in range(len(speed)):
-        backward = abs(alpha[k]) > np.pi / 2
-        error = alpha[k] - math.copysign(np.pi, alpha[k]) if backward else alpha[k]
-        target = 0.0
-        if abs(error) < drive_angle:
-            magnitude = min(norm[k], max_speed)
-            target = -magnitude if backward else magnitude
-        goal = 0.0 if speed[k] * target < 0.0 else target
-        limit = max_accel if abs(goal) > abs(speed[k]) else max_brake
-        new_speed[k] = speed[k] + min(max(goal - speed[k], -limit), limit)
-        size = abs(error)
-        rate = min(min(turn_gain * size, math.sqrt(turn_limit * size)), max_turn_rate)
-        step = math.copysign(rate, error) - turn_rate[k]
-        new_turn[k] = turn_rate[k] + min(max(step, -max_turn_accel), max_turn_accel)
+        new_speed[k], new_turn[k] = _motor(speed[k], turn_rate[k], alpha[k], norm[k], *limits)
     return new_speed, new_turn
+
+
+@njit(cache=True, error_model="numpy")
+def _actuate(
+    speed: FloatArray,
+    turn_rate: FloatArray,
+    ids: NDArray[np.int64],
+    alpha: FloatArray,
+    norm: FloatArray,
+    f_speed: FloatArray,
+    f_turn: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    fixed: FloatArray,
+    *limits: float,
+) -> tuple[FloatArray, FloatArray]:
+    """``actuate`` after numpy's bearings, norms, cosines and sines."""
+    velocity, omega = np.empty((len(ids), 2)), np.empty(len(ids))
+    for k in range(len(ids)):
+        if k < len(fixed):
+            velocity[k, 0], velocity[k, 1], omega[k] = fixed[k, 0], fixed[k, 1], 0.0
+            continue
+        i = ids[k]
+        v, w = _motor(speed[i], turn_rate[i], alpha[k], norm[k], *limits)
+        speed[i], turn_rate[i] = v, w
+        applied = v * f_speed[i]
+        velocity[k, 0], velocity[k, 1] = applied * cos[k], applied * sin[k]
+        omega[k] = w * f_turn[i]
+    return velocity, omega
 
 
 def wheel_noise(
