@@ -6,9 +6,11 @@ Every tick draws one uniform number per robot of the original swarm (dead or ali
 robot's failure draws do not depend on which other robots are alive: with the same seed,
 the same robot fails at the same tick under every controller, as long as it is alive.
 Failed robots are removed from physics and radio entirely (the world does that).
+The draws are numpy's; which robots they fail is one compiled kernel.
 """
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 
@@ -24,11 +26,24 @@ class Failures:
         self, robots: int, leaders: int, rate: float, tick_rate: int, rng: np.random.Generator
     ) -> None:
         self.p_tick = tick_probability(rate, tick_rate)
-        self.immune = np.arange(robots) < leaders
+        self.leaders = leaders
         self.rng = rng
 
     def draw(self, alive: NDArray[np.bool_]) -> NDArray[np.int64]:
         """Global ids of the robots that fail this tick; alive (robots,) is True for the robots
         still in the world."""
-        u = self.rng.random(len(alive))
-        return np.flatnonzero(alive & ~self.immune & (u < self.p_tick)).astype(np.int64)
+        return _failed(self.rng.random(len(alive)), alive, self.leaders, self.p_tick)
+
+
+@njit(cache=True, error_model="numpy")
+def _failed(
+    u: NDArray[np.float64], alive: NDArray[np.bool_], leaders: int, p_tick: float
+) -> NDArray[np.int64]:
+    """Ascending ids ``k >= leaders`` with ``alive[k]`` and draw ``u[k] < p_tick``."""
+    failed = np.empty(len(u), np.int64)
+    count = 0
+    for k in range(leaders, len(u)):
+        if alive[k] and u[k] < p_tick:
+            failed[count] = k
+            count += 1
+    return failed[:count].copy()

@@ -184,5 +184,14 @@ def wheel_noise(
     rng: np.random.Generator, n: int, speed_noise: float, turn_noise: float
 ) -> tuple[FloatArray, FloatArray]:
     """(n,) factors ``f_v ~ U(1 - speed_noise, 1 + speed_noise)`` and ``f_w`` likewise."""
-    u = rng.random((2, n)) * 2.0 - 1.0
-    return 1.0 + speed_noise * u[0], 1.0 + turn_noise * u[1]
+    return _factors(rng.random((2, n)), speed_noise, turn_noise)
+
+
+@njit(cache=True, error_model="numpy")
+def _factors(u: FloatArray, speed_noise: float, turn_noise: float) -> tuple[FloatArray, FloatArray]:
+    """``wheel_noise`` from the uniform draws ``u`` (2, n) in [0, 1)."""
+    f_speed, f_turn = np.empty(u.shape[1]), np.empty(u.shape[1])
+    for k in range(u.shape[1]):
+        f_speed[k] = 1.0 + speed_noise * (u[0, k] * 2.0 - 1.0)
+        f_turn[k] = 1.0 + turn_noise * (u[1, k] * 2.0 - 1.0)
+    return f_speed, f_turn
