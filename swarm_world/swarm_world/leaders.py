@@ -42,15 +42,24 @@ class Radial:
     """Straight away from the origin at ``speed``; direction fixed by the start position.
 
     A leader starting exactly at the origin uses the angle ``2 pi l / L`` (leader ``l``).
+    The velocities are computed once per start (``initial``) and reused.
     """
 
     def __init__(self, leaders: int, speed: float) -> None:
         self.leaders = leaders
         self.speed = speed
+        self._start: bytes | None = None
+        self._velocities = np.zeros((0, 2))
 
     def velocity(
         self, tick: int, time: float, positions: FloatArray, initial: FloatArray
     ) -> FloatArray:
+        start = np.asarray(initial, dtype=np.float64).tobytes()
+        if start != self._start:
+            self._start, self._velocities = start, self._radial(initial)
+        return self._velocities.copy()
+
+    def _radial(self, initial: FloatArray) -> FloatArray:
         norm = np.hypot(initial[:, 0], initial[:, 1])
         fallback = 2.0 * np.pi * np.arange(len(initial)) / max(self.leaders, 1)
         at_origin = norm == 0.0

@@ -163,7 +163,11 @@ class World:
         return self._leader_start is not None
 
     def _read_physics(self) -> None:
+        """New state arrays; positions, velocities and omega read-only (ground truth shares
+        them)."""
         pos, angle, vel, omega = self.physics.state()
+        for value in (pos, vel, omega):
+            value.flags.writeable = False
         self.positions, self.velocities, self.omega = pos, vel, omega
         self.headings = radio.wrap_angle(angle)
 
@@ -191,8 +195,7 @@ class World:
             dtype=np.float64,
         )
         v = np.where(np.isfinite(v), v, 0.0)
-        norm = np.hypot(v[:, 0], v[:, 1])
-        return v * (np.minimum(1.0, s.leader_speed / np.maximum(norm, 1e-300)))[:, None]
+        return _capped(v, np.hypot(v[:, 0], v[:, 1]), s.leader_speed)[0]
 
     def sense(self) -> Sensing:
         """Local perception of every live robot (also stores ``true_links``)."""
@@ -322,13 +325,14 @@ class World:
             self._read_physics()
 
     def ground_truth(self) -> GroundTruth:
-        """Copy of the world-frame state of the live robots."""
+        """The world-frame state of the live robots: copies, or the world's read-only arrays
+        of this tick (positions, velocities), which later ticks replace but never change."""
         return GroundTruth(
             tick=self.tick,
             time=self.time,
             ids=self.ids.copy(),
-            positions=self.positions.copy(),
+            positions=self.positions,
             headings=self.headings.copy(),
-            velocities=self.velocities.copy(),
+            velocities=self.velocities,
             leader_ids=self.leader_ids.copy(),
         )
