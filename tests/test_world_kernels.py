@@ -1,5 +1,6 @@
 """The world's compiled kernels run alike as plain Python (NUMBA_DISABLE_JIT=1): a small world
-with failures, noise and message loss gives the same links, views and states both ways."""
+with failures, noise, message loss, non-finite and too fast commands gives the same links,
+views and states both ways."""
 
 from __future__ import annotations
 
@@ -57,7 +58,10 @@ def record(path: Path) -> None:
         said = broadcasts.take(sensing.ids)
         said.density_raw = rng.uniform(0.0, 5.0, len(sensing.ids))
         broadcasts.put(sensing.ids, said)
-        world.step(rng.normal(0.0, 0.3, (len(sensing.ids), 2)))
+        commands = rng.normal(0.0, 0.3, (len(sensing.ids), 2))
+        commands[tick % len(commands)] = (np.nan, 0.1)  # zeroed
+        commands[(tick + 7) % len(commands)] *= 10.0  # capped at max_speed
+        world.step(commands)
     np.savez(path, **arrays)
 
 

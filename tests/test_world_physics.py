@@ -78,3 +78,16 @@ def test_deterministic():
 
     for a, b in zip(run(), run(), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_state_is_read_only_and_not_changed_by_later_steps():
+    physics = DiscPhysics(np.array([[0.0, 0.0], [1.0, 0.0]]), np.zeros(2), RADIUS)
+    physics.set_velocities(np.array([[0.5, 0.0], [0.0, 0.5]]), np.array([1.0, -1.0]))
+    physics.step(DT)
+    state = physics.state()
+    kept = [value.copy() for value in state]
+    assert not any(value.flags.writeable for value in state)
+    physics.step(DT)
+    for value, before in zip(state, kept, strict=True):
+        np.testing.assert_array_equal(value, before)
+    assert not np.array_equal(physics.state()[0], state[0])

@@ -39,6 +39,23 @@ def test_same_seed_identical_state_after_200_ticks():
     assert not np.array_equal(c.positions, a.positions)
 
 
+def test_ground_truth_is_a_snapshot_that_later_ticks_do_not_change():
+    world = run(SPARSE.replace(warmup_ticks=0), 3)
+    truth = world.ground_truth()
+    kept = [
+        getattr(truth, field).copy() for field in ("ids", "positions", "headings", "velocities")
+    ]
+    with pytest.raises(ValueError, match="read-only"):
+        truth.positions[0, 0] = 1.0
+    run_on = np.random.default_rng(1)
+    for _ in range(3):
+        world.sense()
+        world.step(run_on.normal(0.0, 0.5, (len(world.ids), 2)))
+    for field, before in zip(("ids", "positions", "headings", "velocities"), kept, strict=True):
+        assert np.array_equal(getattr(truth, field), before), field
+    assert not np.array_equal(world.ground_truth().positions, truth.positions)
+
+
 def test_initial_placement_and_leader_ids():
     truth = World(Scenario()).ground_truth()
     assert truth.positions.shape == (400, 2) and np.all(np.abs(truth.positions) <= 5.0)
