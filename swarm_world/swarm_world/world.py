@@ -187,7 +187,7 @@ class World:
 
     def _trajectory_velocity(self) -> FloatArray:
         """The trajectory's velocity, non-finite components zeroed, capped at leader_speed
-        (read-only; recomputed only when the trajectory's velocity changes)."""
+        (shared by the ticks until the trajectory's velocity changes; never modified)."""
         assert self._leader_start is not None
         s = self.scenario
         k = self.tick - s.warmup_ticks
@@ -201,7 +201,6 @@ class World:
         if key != self._capped_trajectory[0]:
             v = np.where(np.isfinite(v), v, 0.0)
             capped = _capped(v, np.hypot(v[:, 0], v[:, 1]), s.leader_speed)[0]
-            capped.flags.writeable = False
             self._capped_trajectory = (key, capped)
         return self._capped_trajectory[1]
 
