@@ -89,6 +89,30 @@ def _rotated(vectors: FloatArray, cos: FloatArray, sin: FloatArray) -> FloatArra
 
 
 @njit(cache=True, error_model="numpy")
+def _odometry(
+    ids: IntArray,
+    leaders: int,
+    velocities: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    fixed: FloatArray,
+    fixed_cos: FloatArray,
+    fixed_sin: FloatArray,
+) -> tuple[FloatArray, IntArray, FloatArray]:
+    """The body-frame part of ``Sensing``: ``velocity`` (the world-frame ``velocities``
+    rotated by the angles of ``cos``, ``sin``), ``leader`` (the id of each leader among the
+    ascending ``ids``, else -1) and ``leader_command`` (``fixed`` rotated likewise in the
+    first ``len(fixed)`` rows, zero elsewhere)."""
+    leader = np.full(len(ids), -1, np.int64)
+    for k in range(len(ids)):
+        if ids[k] < leaders:
+            leader[k] = ids[k]
+    command = np.zeros((len(ids), 2))
+    command[: len(fixed)] = _rotated(fixed, fixed_cos, fixed_sin)
+    return _rotated(velocities, cos, sin), leader, command
+
+
+@njit(cache=True, error_model="numpy")
 def _capped(
     commands: FloatArray, norm: FloatArray, cap: float
 ) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.bool_], bool]:
@@ -213,11 +237,18 @@ class World:
         receiver, sender, rel_pos, rel_heading, age = self._corrupt(
             receiver, sender, rel_pos, rel_heading
         )
-        m = len(self.ids)
-        is_leader = self.ids < s.leaders
-        command = np.zeros((m, 2))
-        if self.scripted:
-            command[: s.leaders] = _rotate(self._leader_velocity(), -self.headings[: s.leaders])
+        fixed = self._leader_velocity() if self.scripted else np.zeros((0, 2))
+        turn, turn_fixed = -self.headings, -self.headings[: len(fixed)]
+        velocity, leader, command = _odometry(
+            self.ids,
+            s.leaders,
+            self.velocities,
+            np.cos(turn),
+            np.sin(turn),
+            fixed,
+            np.cos(turn_fixed),
+            np.sin(turn_fixed),
+        )
         return Sensing(
             ids=self.ids.copy(),
             receiver=receiver,
@@ -225,9 +256,9 @@ class World:
             rel_pos=rel_pos,
             rel_heading=rel_heading,
             age=age,
-            velocity=_rotate(self.velocities, -self.headings),
+            velocity=velocity,
             omega=self.omega.copy(),
-            leader=np.where(is_leader, self.ids, -1),
+            leader=leader,
             leader_command=command,
         )
 
