@@ -24,13 +24,15 @@ to ``neighbour_timeout`` ticks with what it last received (``neighbours.Neighbou
 
 import dataclasses
 import logging
+import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from swarm_world.failures import Failures
 from swarm_world.leaders import TRAJECTORIES
-from swarm_world.motion.kinematics import DriveLimits, drive, wheel_noise
+from swarm_world.motion.kinematics import DriveLimits, actuate, wheel_noise
 from swarm_world.motion.physics import DiscPhysics
 from swarm_world.scenario import Scenario
 from swarm_world.sensing import radio
@@ -72,11 +74,63 @@ class GroundTruth:
 
 
 def _rotate(vectors: FloatArray, angles: FloatArray) -> FloatArray:
-    """(k, 2) vectors rotated counter-clockwise by ``angles`` (k,), rad."""
-    c, s = np.cos(angles), np.sin(angles)
-    return np.column_stack(
-        (c * vectors[:, 0] - s * vectors[:, 1], s * vectors[:, 0] + c * vectors[:, 1])
-    )
+    """(k, 2) vectors rotated counter-clockwise by ``angles`` (k,), rad (numpy's cos and sin)."""
+    return _rotated(vectors, np.cos(angles), np.sin(angles))
+
+
+@njit(cache=True, error_model="numpy")
+def _rotated(vectors: FloatArray, cos: FloatArray, sin: FloatArray) -> FloatArray:
+    """``_rotate`` after the cosines and sines."""
+    rotated = np.empty((len(vectors), 2))
+    for k in range(len(vectors)):
+        x, y = vectors[k, 0], vectors[k, 1]
+        rotated[k, 0], rotated[k, 1] = cos[k] * x - sin[k] * y, sin[k] * x + cos[k] * y
+    return rotated
+
+
+@njit(cache=True, error_model="numpy")
+def _odometry(
+    ids: IntArray,
+    leaders: int,
+    velocities: FloatArray,
+    cos: FloatArray,
+    sin: FloatArray,
+    fixed: FloatArray,
+    fixed_cos: FloatArray,
+    fixed_sin: FloatArray,
+) -> tuple[FloatArray, IntArray, FloatArray]:
+    """The body-frame part of ``Sensing``: ``velocity`` (the world-frame ``velocities``
+    rotated by the angles of ``cos``, ``sin``), ``leader`` (the id of each leader among the
+    ascending ``ids``, else -1) and ``leader_command`` (``fixed`` rotated likewise in the
+    first ``len(fixed)`` rows, zero elsewhere)."""
+    leader = np.full(len(ids), -1, np.int64)
+    for k in range(len(ids)):
+        if ids[k] < leaders:
+            leader[k] = ids[k]
+    command = np.zeros((len(ids), 2))
+    command[: len(fixed)] = _rotated(fixed, fixed_cos, fixed_sin)
+    return _rotated(velocities, cos, sin), leader, command
+
+
+@njit(cache=True, error_model="numpy")
+def _capped(
+    commands: FloatArray, norm: FloatArray, cap: float
+) -> tuple[FloatArray, NDArray[np.bool_], NDArray[np.bool_], bool]:
+    """Commands (m, 2) of norms ``norm`` (m,) with non-finite rows zeroed and norms capped
+    at ``cap``: ``(capped, non-finite rows, rows above cap, whether any row was either)``."""
+    m = len(commands)
+    capped = np.empty((m, 2))
+    bad, fast = np.zeros(m, np.bool_), np.zeros(m, np.bool_)
+    for k in range(m):
+        x, y = commands[k, 0], commands[k, 1]
+        if not (math.isfinite(x) and math.isfinite(y)):
+            bad[k] = True
+            capped[k, 0], capped[k, 1] = 0.0, 0.0
+            continue
+        fast[k] = norm[k] > cap * (1.0 + 1e-9)
+        scale = min(1.0, cap / max(norm[k], 1e-300))
+        capped[k, 0], capped[k, 1] = x * scale, y * scale
+    return capped, bad, fast, bool(bad.any() or fast.any())
 
 
 class World:
@@ -117,6 +171,7 @@ class World:
         self._warned: set[tuple[int, str]] = set()
         self._leader_start: FloatArray | None = None
         self._leader_cache: tuple[int, FloatArray | None, FloatArray] = (-1, None, np.zeros(0))
+        self._capped_trajectory: tuple[bytes | None, FloatArray] = (None, np.zeros(0))
         self.true_links: tuple[IntArray, IntArray] = (np.zeros(0, np.int64),) * 2
         self.neighbours = NeighbourTable(s.neighbour_timeout)
         self._read_physics()
@@ -133,7 +188,11 @@ class World:
         return self._leader_start is not None
 
     def _read_physics(self) -> None:
+        """New state arrays; positions, velocities and omega read-only (ground truth shares
+        them)."""
         pos, angle, vel, omega = self.physics.state()
+        for value in (pos, vel, omega):
+            value.flags.writeable = False
         self.positions, self.velocities, self.omega = pos, vel, omega
         self.headings = radio.wrap_angle(angle)
 
@@ -143,14 +202,16 @@ class World:
 
     def _leader_velocity(self) -> FloatArray:
         """(L, 2) scripted world-frame leader velocity, capped at leader_speed, m/s; computed
-        once per tick and positions (``sense`` and ``step`` of a tick share it)."""
+        once per tick and positions (``sense`` and ``step`` of a tick share it, read only)."""
         tick, positions, velocity = self._leader_cache
         if tick != self.tick or positions is not self.positions:
             velocity = self._trajectory_velocity()
             self._leader_cache = (self.tick, self.positions, velocity)
-        return velocity.copy()
+        return velocity
 
     def _trajectory_velocity(self) -> FloatArray:
+        """The trajectory's velocity, non-finite components zeroed, capped at leader_speed
+        (shared by the ticks until the trajectory's velocity changes; never modified)."""
         assert self._leader_start is not None
         s = self.scenario
         k = self.tick - s.warmup_ticks
@@ -160,9 +221,12 @@ class World:
             ),
             dtype=np.float64,
         )
-        v = np.where(np.isfinite(v), v, 0.0)
-        norm = np.hypot(v[:, 0], v[:, 1])
-        return v * (np.minimum(1.0, s.leader_speed / np.maximum(norm, 1e-300)))[:, None]
+        key = v.tobytes()
+        if key != self._capped_trajectory[0]:
+            v = np.where(np.isfinite(v), v, 0.0)
+            capped = _capped(v, np.hypot(v[:, 0], v[:, 1]), s.leader_speed)[0]
+            self._capped_trajectory = (key, capped)
+        return self._capped_trajectory[1]
 
     def sense(self) -> Sensing:
         """Local perception of every live robot (also stores ``true_links``)."""
@@ -173,11 +237,18 @@ class World:
         receiver, sender, rel_pos, rel_heading, age = self._corrupt(
             receiver, sender, rel_pos, rel_heading
         )
-        m = len(self.ids)
-        is_leader = self.ids < s.leaders
-        command = np.zeros((m, 2))
-        if self.scripted:
-            command[: s.leaders] = _rotate(self._leader_velocity(), -self.headings[: s.leaders])
+        fixed = self._leader_velocity() if self.scripted else np.zeros((0, 2))
+        turn, turn_fixed = -self.headings, -self.headings[: len(fixed)]
+        velocity, leader, command = _odometry(
+            self.ids,
+            s.leaders,
+            self.velocities,
+            np.cos(turn),
+            np.sin(turn),
+            fixed,
+            np.cos(turn_fixed),
+            np.sin(turn_fixed),
+        )
         return Sensing(
             ids=self.ids.copy(),
             receiver=receiver,
@@ -185,9 +256,9 @@ class World:
             rel_pos=rel_pos,
             rel_heading=rel_heading,
             age=age,
-            velocity=_rotate(self.velocities, -self.headings),
+            velocity=velocity,
             omega=self.omega.copy(),
-            leader=np.where(is_leader, self.ids, -1),
+            leader=leader,
             leader_command=command,
         )
 
@@ -239,16 +310,15 @@ class World:
     def _sanitise(self, commands: FloatArray) -> FloatArray:
         """(m, 2) commands with non-finite rows zeroed and norms capped at max_speed, each
         logged once per robot id."""
-        cmd = np.array(commands, dtype=np.float64)
+        cmd = np.ascontiguousarray(commands, dtype=np.float64)
         if cmd.shape != (len(self.ids), 2):
             raise ValueError(f"commands: expected shape {(len(self.ids), 2)}, got {cmd.shape}")
-        bad = ~np.isfinite(cmd).all(axis=1)
-        self._warn_once(bad, "non-finite motion command replaced by zero")
-        cmd[bad] = 0.0
-        norm = np.hypot(cmd[:, 0], cmd[:, 1])
         cap = self.scenario.max_speed
-        self._warn_once(norm > cap * (1.0 + 1e-9), f"motion command above {cap:g} m/s clamped")
-        return cmd * np.minimum(1.0, cap / np.maximum(norm, 1e-300))[:, None]
+        cmd, bad, fast, flagged = _capped(cmd, np.hypot(cmd[:, 0], cmd[:, 1]), cap)
+        if flagged:
+            self._warn_once(bad, "non-finite motion command replaced by zero")
+            self._warn_once(fast, f"motion command above {cap:g} m/s clamped")
+        return cmd
 
     def _warn_once(self, rows: np.ndarray, problem: str) -> None:
         """Log `problem` for the robots of the live rows `rows` not yet warned about it."""
@@ -263,18 +333,10 @@ class World:
         of the robots that failed (and were removed) in this tick."""
         s = self.scenario
         cmd = self._sanitise(commands)
-        f_speed, f_turn = wheel_noise(self._actuation_rng, s.robots, s.speed_noise, s.turn_noise)
-        ids = self.ids
-        driven = ~((ids < s.leaders) & self.scripted)
-        speed, turn = drive(self._speed[ids], self._turn[ids], cmd, self.limits)
-        self._speed[ids[driven]], self._turn[ids[driven]] = speed[driven], turn[driven]
-        applied = speed * f_speed[ids]
-        facing = np.column_stack((np.cos(self.headings), np.sin(self.headings)))
-        velocity = applied[:, None] * facing
-        omega = turn * f_turn[ids]
-        if self.scripted:
-            velocity[: s.leaders] = self._leader_velocity()
-            omega[: s.leaders] = 0.0
+        factors = wheel_noise(self._actuation_rng, s.robots, s.speed_noise, s.turn_noise)
+        fixed = self._leader_velocity() if self.scripted else np.zeros((0, 2))
+        motor = (self._speed, self._turn)
+        velocity, omega = actuate(motor, self.ids, cmd, factors, self.headings, fixed, self.limits)
         self.physics.set_velocities(velocity, omega)
         self.physics.step(1.0 / s.tick_rate)
         self._read_physics()
@@ -301,13 +363,14 @@ class World:
             self._read_physics()
 
     def ground_truth(self) -> GroundTruth:
-        """Copy of the world-frame state of the live robots."""
+        """The world-frame state of the live robots: copies, or the world's read-only arrays
+        of this tick (positions, velocities), which later ticks replace but never change."""
         return GroundTruth(
             tick=self.tick,
             time=self.time,
             ids=self.ids.copy(),
-            positions=self.positions.copy(),
+            positions=self.positions,
             headings=self.headings.copy(),
-            velocities=self.velocities.copy(),
+            velocities=self.velocities,
             leader_ids=self.leader_ids.copy(),
         )
