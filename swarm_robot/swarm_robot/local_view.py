@@ -47,6 +47,16 @@ def _nonnegative_rows(values: np.ndarray, ok: np.ndarray) -> None:
             ok[i] &= values[i, j] >= 0
 
 
+@njit(cache=True)
+def _valid_rows(floats: tuple, integers: tuple, ok: np.ndarray) -> None:
+    """ok[i] &= row i of every float array (n, k) has a finite sum and no integer array a
+    negative entry in row i."""
+    for g in range(len(floats)):
+        _finite_rows(floats[g], ok)
+    for g in range(len(integers)):
+        _nonnegative_rows(integers[g], ok)
+
+
 @dataclass
 class Broadcast:
     """The public variables of n robots, one row per robot (L = number of leaders).
@@ -117,15 +127,17 @@ class Broadcast:
 
     def take(self, rows: np.ndarray) -> Broadcast:
         """The broadcasts of the given rows (an index array or a boolean mask)."""
-        rows = np.asarray(rows)
-        if rows.dtype == bool:
-            rows = np.flatnonzero(rows)
-        return Broadcast(**{f.name: getattr(self, f.name).take(rows, axis=0) for f in fields(self)})
+        rows = _indices(rows)
+        return Broadcast(**{name: getattr(self, name).take(rows, axis=0) for name in _FIELDS})
 
     def put(self, rows: np.ndarray, other: Broadcast) -> None:
-        """Overwrite the given rows with `other`'s rows, in order."""
-        for f in fields(self):
-            getattr(self, f.name)[rows] = getattr(other, f.name)
+        """Overwrite the given rows (an index array or a boolean mask) with `other`'s rows, in
+        order."""
+        rows = _indices(rows)
+        if _is_range(rows, len(self)):
+            rows = slice(rows[0], rows[-1] + 1)
+        for name in _FIELDS:
+            getattr(self, name)[rows] = getattr(other, name)
 
     def valid_rows(self) -> np.ndarray:
         """(n,) bool: rows whose numbers are finite and in range; others must be ignored.
@@ -133,14 +145,20 @@ class Broadcast:
         A float row is valid iff its sum is finite, an integer row iff no entry is negative.
         """
         ok = np.ones(len(self), bool)
-        for f in fields(self):
-            value = getattr(self, f.name)
-            rows = value.reshape(len(self), math.prod(value.shape[1:]))
-            if value.dtype.kind == "f":
-                _finite_rows(rows, ok)
-            elif value.dtype.kind == "i":
-                _nonnegative_rows(rows, ok)
+        _valid_rows(self._rows(np.float64), self._rows(np.int32), ok)
         return ok
+
+    def _rows(self, dtype: type) -> tuple[np.ndarray, ...]:
+        """The fields of `dtype` as read-only C-contiguous (n, k) arrays of it (copies where a
+        field is not), so that one compiled kernel reads any producer's broadcasts."""
+        n = len(self)
+        rows = []
+        for name in _OF_DTYPE[dtype]:
+            value = getattr(self, name)
+            value = np.ascontiguousarray(value, dtype).reshape(n, math.prod(value.shape[1:]))
+            value.flags.writeable = False
+            rows.append(value)
+        return tuple(rows)
 
     def copy(self) -> Broadcast:
         return Broadcast(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
@@ -191,6 +209,25 @@ class Heard(Broadcast):
 
 
 _FIELDS = frozenset(f.name for f in fields(Broadcast))
+_OF_DTYPE = {
+    dtype: tuple(name for name, v in vars(Broadcast.initial(0, 0)).items() if v.dtype == dtype)
+    for dtype in (np.float64, np.int32)
+}
+"""The float and the integer fields (what `valid_rows` checks; the rest are flags)."""
+
+
+def _indices(rows: np.ndarray) -> np.ndarray:
+    """Row indices from an index array or a boolean mask."""
+    rows = np.asarray(rows)
+    return np.flatnonzero(rows) if rows.dtype == bool else rows
+
+
+def _is_range(rows: np.ndarray, size: int) -> bool:
+    """`rows` are first, first + 1, ..., last, all below `size` (a slice then assigns the same
+    numbers as the index array, several times faster)."""
+    if rows.size == 0 or rows[0] < 0 or rows[-1] >= size or rows[-1] - rows[0] != rows.size - 1:
+        return False
+    return bool((np.diff(rows) == 1).all())
 
 
 @dataclass
