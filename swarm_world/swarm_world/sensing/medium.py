@@ -5,8 +5,9 @@ robot's local view: its odometry, and for each neighbour in range and line of si
 relative pose and that neighbour's previous broadcast. The headless engine and the ROS 2
 world node both deliver exactly these views; a node splits them into its robots' batches.
 
-The live robots' broadcasts are copied once per tick (`LocalView.own`); every link hears its
-sender's row of that copy, gathered per field only when a rule reads it (`Heard`).
+Nothing is copied per tick: a robot's own last broadcast (`LocalView.own`) and what each link
+hears are rows of the broadcast table, gathered per field only when a rule reads it (`Heard`);
+the table must not change while the views are in use.
 
 With message loss, a link of age a (its last message arrived a ticks ago, see
 `swarm_world.sensing.neighbours`) hears the broadcast its receiver got then: row `sender` of the
@@ -51,22 +52,21 @@ def assemble_views(
     broadcasts: one row per robot id (the whole swarm), the last thing each robot said.
     past: the broadcast tables of 1, 2, ... ticks ago, at least as many as the oldest link.
     """
-    ids = sensing.ids
-    own = broadcasts.take(ids)
-    heard = Heard(own, sensing.sender)
+    senders = sensing.ids[sensing.sender]
+    heard = Heard(broadcasts, senders)
     if sensing.age.any():
         if sensing.age.max() > len(past):
             raise ValueError(f"links {sensing.age.max()} ticks old, {len(past)} tables kept")
         table = stack([broadcasts, *(past[a] for a in range(sensing.age.max()))])
-        heard = Heard(table, sensing.age * len(broadcasts) + ids[sensing.sender])
+        heard = Heard(table, sensing.age * len(broadcasts) + senders)
     return LocalView(
         velocity=sensing.velocity,
         omega=sensing.omega,
         leader=sensing.leader,
         leader_command=sensing.leader_command,
-        own=own,
+        own=Heard(broadcasts, sensing.ids),
         edge_robot=sensing.receiver,
-        neighbour_id=ids[sensing.sender],
+        neighbour_id=senders,
         rel_pos=sensing.rel_pos,
         rel_heading=sensing.rel_heading,
         heard=heard,
