@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -44,13 +45,13 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
     """Every robot of the batch decides its motion and its public variables for this tick."""
     view = view.compiled_layout()
     valid = view.heard.valid_rows()
-    ignored = np.bincount(view.edge_robot[~valid], minlength=view.robots)
+    ignored = np.zeros(view.robots, np.int64)
     if not valid.all():
+        ignored = np.bincount(view.edge_robot[~valid], minlength=view.robots)
         view = view.only_links(valid)
     nb = Neighbourhood(view)
     warm = view.tick < p.warmup_ticks
-    out = Broadcast.initial(view.robots, view.own.leaders)
-    out.velocity = view.velocity.copy()
+    out = SimpleNamespace(velocity=view.velocity.copy())
 
     edge = boundary.detect(view, nb, p)
     out.boundary, out.boundary_angle, out.large_boundary = edge.boundary, edge.angle, edge.large
@@ -95,7 +96,7 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
 
     out.command = decide(
         view.velocity,
-        np.stack(forces.terms),
+        np.array(forces.terms),
         np.array(forces.weights),
         np.array(forces.term_group),
         np.array(forces.inner_only),
@@ -107,7 +108,8 @@ def step(view: LocalView, p: ControllerParams) -> Decision:
         float(p.tick_rate),
         p.max_speed,
     )
-    return Decision(out.command.copy(), out, ignored)
+    said = Broadcast.initial(view.robots, view.own.leaders, **vars(out))
+    return Decision(out.command.copy(), said, ignored)
 
 
 def warm_up(leaders: int, p: ControllerParams) -> None:

@@ -97,26 +97,27 @@ class Broadcast:
     demand: np.ndarray
 
     @classmethod
-    def initial(cls, n: int, leaders: int) -> Broadcast:
-        """What a robot that has heard nothing yet broadcasts."""
-        return cls(
-            velocity=np.zeros((n, 2)),
-            command=np.zeros((n, 2)),
-            boundary=np.zeros(n, bool),
-            boundary_angle=np.full(n, np.pi),
-            large_boundary=np.zeros(n, bool),
-            leader_hops=np.full((n, leaders), HOPS_UNKNOWN, np.int32),
-            leader_velocity=np.zeros((n, leaders, 2)),
-            leader_direction=np.zeros((n, leaders, 2)),
-            help=np.zeros((n, leaders)),
-            boundary_hops=np.full(n, HOPS_UNKNOWN, np.int32),
-            thickness=np.zeros(n, np.int32),
-            centre_hops=np.zeros(n, np.int32),
-            thickness_ema=np.zeros(n),
-            density_raw=np.zeros(n),
-            density=np.zeros(n),
-            demand=np.zeros(n),
-        )
+    def initial(cls, n: int, leaders: int, **given: np.ndarray) -> Broadcast:
+        """What a robot that has heard nothing yet broadcasts (but the fields `given`)."""
+        fresh = {
+            "velocity": lambda: np.zeros((n, 2)),
+            "command": lambda: np.zeros((n, 2)),
+            "boundary": lambda: np.zeros(n, bool),
+            "boundary_angle": lambda: np.full(n, np.pi),
+            "large_boundary": lambda: np.zeros(n, bool),
+            "leader_hops": lambda: np.full((n, leaders), HOPS_UNKNOWN, np.int32),
+            "leader_velocity": lambda: np.zeros((n, leaders, 2)),
+            "leader_direction": lambda: np.zeros((n, leaders, 2)),
+            "help": lambda: np.zeros((n, leaders)),
+            "boundary_hops": lambda: np.full(n, HOPS_UNKNOWN, np.int32),
+            "thickness": lambda: np.zeros(n, np.int32),
+            "centre_hops": lambda: np.zeros(n, np.int32),
+            "thickness_ema": lambda: np.zeros(n),
+            "density_raw": lambda: np.zeros(n),
+            "density": lambda: np.zeros(n),
+            "demand": lambda: np.zeros(n),
+        }
+        return cls(**given, **{name: make() for name, make in fresh.items() if name not in given})
 
     @property
     def leaders(self) -> int:
@@ -271,9 +272,12 @@ class LocalView:
         """The same view with int64 indices and float64 numbers, C-contiguous: the one layout
         the kernels are compiled (and cached) for, whichever producer made the view. Arrays
         already in it are kept, not copied."""
-        index = {name: np.ascontiguousarray(getattr(self, name), np.int64) for name in _INDICES}
-        number = {name: np.ascontiguousarray(getattr(self, name), np.float64) for name in _NUMBERS}
-        return replace(self, **index, **number)
+        changed = {
+            name: np.ascontiguousarray(value, dtype)
+            for name, dtype in _LAYOUT.items()
+            if not _in_layout(value := getattr(self, name), dtype)
+        }
+        return replace(self, **changed) if changed else self
 
     def only_links(self, keep: np.ndarray) -> LocalView:
         """The same view with only the links where `keep` (E,) is true."""
@@ -287,5 +291,12 @@ class LocalView:
         )
 
 
-_INDICES = ("leader", "edge_robot", "neighbour_id")
-_NUMBERS = ("velocity", "omega", "leader_command", "rel_pos", "rel_heading")
+_LAYOUT = {
+    **dict.fromkeys(("leader", "edge_robot", "neighbour_id"), np.int64),
+    **dict.fromkeys(("velocity", "omega", "leader_command", "rel_pos", "rel_heading"), np.float64),
+}
+"""The dtype of each array of a LocalView in its compiled layout."""
+
+
+def _in_layout(value: object, dtype: type) -> bool:
+    return isinstance(value, np.ndarray) and value.dtype == dtype and value.flags.c_contiguous
