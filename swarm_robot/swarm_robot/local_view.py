@@ -31,12 +31,14 @@ HOPS_UNKNOWN = int(np.iinfo(np.int32).max)
 
 @njit(cache=True)
 def _finite_rows(values: np.ndarray, ok: np.ndarray) -> None:
-    """ok[i] &= the sum of row i of the floats `values` (n, k) is finite."""
+    """ok[i] &= the sum of row i of the floats `values` (n, k) is finite. Each row is summed
+    left to right, a column of all rows at a time (so that different rows' additions overlap)."""
+    total = np.zeros(values.shape[0])
+    for j in range(values.shape[1]):
+        for i in range(values.shape[0]):
+            total[i] += values[i, j]
     for i in range(values.shape[0]):
-        total = 0.0
-        for j in range(values.shape[1]):
-            total += values[i, j]
-        ok[i] &= np.isfinite(total)
+        ok[i] &= np.isfinite(total[i])
 
 
 @njit(cache=True)
@@ -150,15 +152,15 @@ class Broadcast:
         return ok
 
     def _rows(self, dtype: type) -> tuple[np.ndarray, ...]:
-        """The fields of `dtype` as read-only C-contiguous (n, k) arrays of it (copies where a
+        """The fields of `dtype` as writeable C-contiguous (n, k) arrays of it (copies where a
         field is not), so that one compiled kernel reads any producer's broadcasts."""
         n = len(self)
         rows = []
         for name in _OF_DTYPE[dtype]:
-            value = getattr(self, name)
-            value = np.ascontiguousarray(value, dtype).reshape(n, math.prod(value.shape[1:]))
-            value.flags.writeable = False
-            rows.append(value)
+            value = np.ascontiguousarray(getattr(self, name), dtype)
+            if not value.flags.writeable:
+                value = value.copy()
+            rows.append(value.reshape(n, math.prod(value.shape[1:])))
         return tuple(rows)
 
     def copy(self) -> Broadcast:
