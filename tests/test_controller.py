@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
 from views import build_view, hexagonal_patch, lattice_strip
 
+from swarm_eval.config import load_trial
+from swarm_eval.experiments.engine import Trial
 from swarm_robot import controller
 from swarm_robot.local_view import HOPS_UNKNOWN, Broadcast
 from swarm_robot.params import ControllerParams
@@ -200,6 +202,86 @@ def test_malformed_broadcasts_are_ignored_and_counted():
         decision.ignored, np.bincount(view.edge_robot[heard_bad], minlength=len(positions))
     )
     assert decision.ignored.sum() > 0
+
+
+def scrambled(n: int, leaders: int, seed: int) -> Broadcast:
+    """n broadcasts of small random numbers in every field, in the fields' dtypes."""
+    rng = np.random.default_rng(seed)
+    initial = Broadcast.initial(n, leaders)
+    return Broadcast(
+        **{
+            f.name: rng.integers(0, 9, getattr(initial, f.name).shape).astype(
+                getattr(initial, f.name).dtype
+            )
+            for f in fields(Broadcast)
+        }
+    )
+
+
+@pytest.mark.parametrize(
+    "rows", [[2, 3, 4], [5, 0, 6], [-3, -2, -1], np.isin(np.arange(8), [1, 4, 7])]
+)
+def test_put_and_take_move_the_rows_numpy_indexing_moves(rows):
+    table, other = scrambled(8, 2, seed=1), scrambled(3, 2, seed=2)
+    ours = table.copy()
+    ours.put(rows, other)
+    taken = table.take(rows)
+    for f in fields(Broadcast):
+        expected = getattr(table, f.name).copy()
+        expected[rows] = getattr(other, f.name)
+        np.testing.assert_array_equal(getattr(ours, f.name), expected, err_msg=f.name)
+        np.testing.assert_array_equal(
+            getattr(taken, f.name), getattr(table, f.name)[rows], err_msg=f.name
+        )
+    with pytest.raises(IndexError):
+        table.put([6, 7, 8], other)
+
+
+def test_views_copy_no_broadcast_and_read_each_robots_row_of_the_table():
+    scenario, params = load_trial(None, strategy="all", robots=30, leaders=2, seed=2)
+    trial = Trial(scenario, params)
+    for _ in range(5):
+        trial.step()
+    trial.world.remove(np.array([4, 9]))
+    sensing = trial.world.sense()
+    view = trial.medium.views(sensing, trial.broadcasts, trial.tick)
+    assert view.own.table is trial.broadcasts and view.heard.table is trial.broadcasts
+    own = trial.broadcasts.take(sensing.ids)
+    heard = trial.broadcasts.take(sensing.ids[sensing.sender])
+    for f in fields(Broadcast):
+        np.testing.assert_array_equal(getattr(view.own, f.name), getattr(own, f.name))
+        np.testing.assert_array_equal(getattr(view.heard, f.name), getattr(heard, f.name))
+
+
+def test_valid_rows_need_finite_sums_and_nonnegative_integers_in_any_layout():
+    said = Broadcast.initial(5, 2)
+    said.leader_velocity[1, :, 0] = 1e308  # every number finite, their sum is not
+    said.help[2, 1] = np.nan
+    said.thickness[3] = -1
+    expected = [True, False, False, False, True]
+    np.testing.assert_array_equal(said.valid_rows(), expected)
+    decoded = {f.name: getattr(said, f.name).copy() for f in fields(Broadcast)}
+    decoded["thickness"] = decoded["thickness"].astype(np.int64)
+    decoded["density"] = np.repeat(decoded["density"], 2)[::2]
+    for value in decoded.values():
+        value.flags.writeable = False
+    np.testing.assert_array_equal(Broadcast(**decoded).valid_rows(), expected)
+
+
+def test_a_strategy_broadcasts_the_initial_values_of_the_fields_it_does_not_compute():
+    decision, _ = settle(
+        hexagonal_patch(2, 0.6), 3, leaders=2, params=ControllerParams.preset("base")
+    )
+    initial = Broadcast.initial(len(decision.command), 2)
+    computed = {"velocity", "command", "boundary", "boundary_angle", "large_boundary"}
+    for f in fields(Broadcast):
+        if f.name not in computed:
+            np.testing.assert_array_equal(
+                getattr(decision.broadcast, f.name), getattr(initial, f.name), err_msg=f.name
+            )
+    assert decision.broadcast.boundary.any() and not decision.broadcast.boundary.all()
+    with pytest.raises(TypeError):
+        Broadcast.initial(2, 1, speed=np.zeros(2))
 
 
 def test_a_robot_alone_decides_without_neighbours():
