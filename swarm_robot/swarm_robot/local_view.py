@@ -222,7 +222,9 @@ _OF_DTYPE = {
 def _indices(rows: np.ndarray) -> np.ndarray:
     """Row indices from an index array or a boolean mask."""
     rows = np.asarray(rows)
-    return np.flatnonzero(rows) if rows.dtype == bool else rows
+    if rows.dtype == bool:
+        return np.flatnonzero(rows)
+    return rows if rows.size else rows.astype(np.int64)
 
 
 def _is_range(rows: np.ndarray, size: int) -> bool:
