@@ -62,6 +62,37 @@ def test_plain_python_and_compiled_rules_agree_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
 
 
+def malformed_rows() -> list[bool]:
+    """valid_rows of 6 broadcasts, 4 of them malformed: an infinite sum of finite numbers, a
+    nan, a negative hop count, a negative thickness in a read-only int64 field."""
+    said = Broadcast.initial(6, 2)
+    said.leader_velocity[1, :, 0] = 1e308
+    said.help[2, 1] = np.nan
+    said.leader_hops[3, 0] = -1
+    said.thickness = said.thickness.astype(np.int64)
+    said.thickness[4] = -2
+    said.thickness.flags.writeable = False
+    return said.valid_rows().tolist()
+
+
+def test_plain_python_and_compiled_validity_checks_agree():
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+        "import test_kernels; print(test_kernels.malformed_rows())"
+    )
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    plain = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env,
+        check=True,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert malformed_rows() == [True, False, False, False, False, True]
+    assert plain.stdout.strip() == str(malformed_rows())
+
+
 CACHE_PROBE = """
 from dataclasses import replace
 import numpy as np
