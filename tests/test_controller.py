@@ -237,7 +237,7 @@ def test_put_and_take_move_the_rows_numpy_indexing_moves(rows):
         table.put([6, 7, 8], other)
 
 
-def test_views_copy_no_broadcast_and_read_each_robots_row_of_the_table():
+def test_views_read_own_and_heard_rows_of_one_copy_of_the_table_made_as_they_were_made():
     scenario, params = load_trial(None, strategy="all", robots=30, leaders=2, seed=2)
     trial = Trial(scenario, params)
     for _ in range(5):
@@ -245,9 +245,10 @@ def test_views_copy_no_broadcast_and_read_each_robots_row_of_the_table():
     trial.world.remove(np.array([4, 9]))
     sensing = trial.world.sense()
     view = trial.medium.views(sensing, trial.broadcasts, trial.tick)
-    assert view.own.table is trial.broadcasts and view.heard.table is trial.broadcasts
+    assert view.own.table is view.heard.table and view.own.table is not trial.broadcasts
     own = trial.broadcasts.take(sensing.ids)
     heard = trial.broadcasts.take(sensing.ids[sensing.sender])
+    trial.broadcasts.put(sensing.ids, Broadcast.initial(sensing.ids.size, 2))
     for f in fields(Broadcast):
         np.testing.assert_array_equal(getattr(view.own, f.name), getattr(own, f.name))
         np.testing.assert_array_equal(getattr(view.heard, f.name), getattr(heard, f.name))

@@ -164,7 +164,7 @@ class Broadcast:
         return tuple(rows)
 
     def copy(self) -> Broadcast:
-        return Broadcast(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+        return Broadcast(**{name: getattr(self, name).copy() for name in _FIELDS})
 
     def table_rows(self) -> tuple[Broadcast, np.ndarray]:
         """(table, rows): row e of these broadcasts is row rows[e] of table (here itself).

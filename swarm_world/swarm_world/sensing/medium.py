@@ -5,9 +5,10 @@ robot's local view: its odometry, and for each neighbour in range and line of si
 relative pose and that neighbour's previous broadcast. The headless engine and the ROS 2
 world node both deliver exactly these views; a node splits them into its robots' batches.
 
-Nothing is copied per tick: a robot's own last broadcast (`LocalView.own`) and what each link
-hears are rows of the broadcast table, gathered per field only when a rule reads it (`Heard`);
-the table must not change while the views are in use.
+The broadcast table is copied once per tick (`Medium.views`: so that the views stay what they
+were when the table changes), whole, and nothing else: a robot's own last broadcast
+(`LocalView.own`) and what each link hears are rows of that copy, gathered per field only when
+a rule reads it (`Heard`).
 
 With message loss, a link of age a (its last message arrived a ticks ago, see
 `swarm_world.sensing.neighbours`) hears the broadcast its receiver got then: row `sender` of the
@@ -37,10 +38,12 @@ class Medium:
         self.past: deque[Broadcast] = deque(maxlen=depth)
 
     def views(self, sensing: Sensing, broadcasts: Broadcast, tick: int) -> LocalView:
-        """`assemble_views` of this tick; then `broadcasts` is remembered as one tick old."""
-        view = assemble_views(sensing, broadcasts, tick, self.past)
+        """`assemble_views` of this tick over a copy of `broadcasts`, which is then remembered
+        as one tick old."""
+        said = broadcasts.copy()
+        view = assemble_views(sensing, said, tick, self.past)
         if self.past.maxlen:
-            self.past.appendleft(broadcasts.copy())
+            self.past.appendleft(said)
         return view
 
 
@@ -51,6 +54,7 @@ def assemble_views(
 
     broadcasts: one row per robot id (the whole swarm), the last thing each robot said.
     past: the broadcast tables of 1, 2, ... ticks ago, at least as many as the oldest link.
+    The views read these tables when a rule reads a field: they must not change meanwhile.
     """
     senders = sensing.ids[sensing.sender]
     heard = Heard(broadcasts, senders)
