@@ -31,12 +31,14 @@ HOPS_UNKNOWN = int(np.iinfo(np.int32).max)
 
 @njit(cache=True)
 def _finite_rows(values: np.ndarray, ok: np.ndarray) -> None:
-    """ok[i] &= the sum of row i of the floats `values` (n, k) is finite."""
+    """ok[i] &= the sum of row i of the floats `values` (n, k) is finite. Each row is summed
+    left to right, a column of all rows at a time (so that different rows' additions overlap)."""
+    total = np.zeros(values.shape[0])
+    for j in range(values.shape[1]):
+        for i in range(values.shape[0]):
+            total[i] += values[i, j]
     for i in range(values.shape[0]):
-        total = 0.0
-        for j in range(values.shape[1]):
-            total += values[i, j]
-        ok[i] &= np.isfinite(total)
+        ok[i] &= np.isfinite(total[i])
 
 
 @njit(cache=True)
@@ -45,6 +47,16 @@ def _nonnegative_rows(values: np.ndarray, ok: np.ndarray) -> None:
     for i in range(values.shape[0]):
         for j in range(values.shape[1]):
             ok[i] &= values[i, j] >= 0
+
+
+@njit(cache=True)
+def _valid_rows(floats: tuple, integers: tuple, ok: np.ndarray) -> None:
+    """ok[i] &= row i of every float array (n, k) has a finite sum and no integer array a
+    negative entry in row i."""
+    for g in range(len(floats)):
+        _finite_rows(floats[g], ok)
+    for g in range(len(integers)):
+        _nonnegative_rows(integers[g], ok)
 
 
 @dataclass
@@ -87,26 +99,27 @@ class Broadcast:
     demand: np.ndarray
 
     @classmethod
-    def initial(cls, n: int, leaders: int) -> Broadcast:
-        """What a robot that has heard nothing yet broadcasts."""
-        return cls(
-            velocity=np.zeros((n, 2)),
-            command=np.zeros((n, 2)),
-            boundary=np.zeros(n, bool),
-            boundary_angle=np.full(n, np.pi),
-            large_boundary=np.zeros(n, bool),
-            leader_hops=np.full((n, leaders), HOPS_UNKNOWN, np.int32),
-            leader_velocity=np.zeros((n, leaders, 2)),
-            leader_direction=np.zeros((n, leaders, 2)),
-            help=np.zeros((n, leaders)),
-            boundary_hops=np.full(n, HOPS_UNKNOWN, np.int32),
-            thickness=np.zeros(n, np.int32),
-            centre_hops=np.zeros(n, np.int32),
-            thickness_ema=np.zeros(n),
-            density_raw=np.zeros(n),
-            density=np.zeros(n),
-            demand=np.zeros(n),
-        )
+    def initial(cls, n: int, leaders: int, **given: np.ndarray) -> Broadcast:
+        """What a robot that has heard nothing yet broadcasts (but the fields `given`)."""
+        fresh = {
+            "velocity": lambda: np.zeros((n, 2)),
+            "command": lambda: np.zeros((n, 2)),
+            "boundary": lambda: np.zeros(n, bool),
+            "boundary_angle": lambda: np.full(n, np.pi),
+            "large_boundary": lambda: np.zeros(n, bool),
+            "leader_hops": lambda: np.full((n, leaders), HOPS_UNKNOWN, np.int32),
+            "leader_velocity": lambda: np.zeros((n, leaders, 2)),
+            "leader_direction": lambda: np.zeros((n, leaders, 2)),
+            "help": lambda: np.zeros((n, leaders)),
+            "boundary_hops": lambda: np.full(n, HOPS_UNKNOWN, np.int32),
+            "thickness": lambda: np.zeros(n, np.int32),
+            "centre_hops": lambda: np.zeros(n, np.int32),
+            "thickness_ema": lambda: np.zeros(n),
+            "density_raw": lambda: np.zeros(n),
+            "density": lambda: np.zeros(n),
+            "demand": lambda: np.zeros(n),
+        }
+        return cls(**given, **{name: make() for name, make in fresh.items() if name not in given})
 
     @property
     def leaders(self) -> int:
@@ -117,15 +130,17 @@ class Broadcast:
 
     def take(self, rows: np.ndarray) -> Broadcast:
         """The broadcasts of the given rows (an index array or a boolean mask)."""
-        rows = np.asarray(rows)
-        if rows.dtype == bool:
-            rows = np.flatnonzero(rows)
-        return Broadcast(**{f.name: getattr(self, f.name).take(rows, axis=0) for f in fields(self)})
+        rows = _indices(rows)
+        return Broadcast(**{name: getattr(self, name).take(rows, axis=0) for name in _FIELDS})
 
     def put(self, rows: np.ndarray, other: Broadcast) -> None:
-        """Overwrite the given rows with `other`'s rows, in order."""
-        for f in fields(self):
-            getattr(self, f.name)[rows] = getattr(other, f.name)
+        """Overwrite the given rows (an index array or a boolean mask) with `other`'s rows, in
+        order."""
+        rows = _indices(rows)
+        if _is_range(rows, len(self)):
+            rows = slice(rows[0], rows[-1] + 1)
+        for name in _FIELDS:
+            getattr(self, name)[rows] = getattr(other, name)
 
     def valid_rows(self) -> np.ndarray:
         """(n,) bool: rows whose numbers are finite and in range; others must be ignored.
@@ -133,17 +148,23 @@ class Broadcast:
         A float row is valid iff its sum is finite, an integer row iff no entry is negative.
         """
         ok = np.ones(len(self), bool)
-        for f in fields(self):
-            value = getattr(self, f.name)
-            rows = value.reshape(len(self), math.prod(value.shape[1:]))
-            if value.dtype.kind == "f":
-                _finite_rows(rows, ok)
-            elif value.dtype.kind == "i":
-                _nonnegative_rows(rows, ok)
+        _valid_rows(self._rows(np.float64), self._rows(np.int32), ok)
         return ok
 
+    def _rows(self, dtype: type) -> tuple[np.ndarray, ...]:
+        """The fields of `dtype` as writeable C-contiguous (n, k) arrays of it (copies where a
+        field is not), so that one compiled kernel reads any producer's broadcasts."""
+        n = len(self)
+        rows = []
+        for name in _OF_DTYPE[dtype]:
+            value = np.ascontiguousarray(getattr(self, name), dtype)
+            if not value.flags.writeable:
+                value = value.copy()
+            rows.append(value.reshape(n, math.prod(value.shape[1:])))
+        return tuple(rows)
+
     def copy(self) -> Broadcast:
-        return Broadcast(**{f.name: getattr(self, f.name).copy() for f in fields(self)})
+        return Broadcast(**{name: getattr(self, name).copy() for name in _FIELDS})
 
     def table_rows(self) -> tuple[Broadcast, np.ndarray]:
         """(table, rows): row e of these broadcasts is row rows[e] of table (here itself).
@@ -191,6 +212,27 @@ class Heard(Broadcast):
 
 
 _FIELDS = frozenset(f.name for f in fields(Broadcast))
+_OF_DTYPE = {
+    dtype: tuple(name for name, v in vars(Broadcast.initial(0, 0)).items() if v.dtype == dtype)
+    for dtype in (np.float64, np.int32)
+}
+"""The float and the integer fields (what `valid_rows` checks; the rest are flags)."""
+
+
+def _indices(rows: np.ndarray) -> np.ndarray:
+    """Row indices from an index array or a boolean mask."""
+    rows = np.asarray(rows)
+    if rows.dtype == bool:
+        return np.flatnonzero(rows)
+    return rows if rows.size else rows.astype(np.int64)
+
+
+def _is_range(rows: np.ndarray, size: int) -> bool:
+    """`rows` are first, first + 1, ..., last, all below `size` (a slice then assigns the same
+    numbers as the index array, several times faster)."""
+    if rows.size == 0 or rows[0] < 0 or rows[-1] >= size or rows[-1] - rows[0] != rows.size - 1:
+        return False
+    return bool((np.diff(rows) == 1).all())
 
 
 @dataclass
@@ -234,9 +276,12 @@ class LocalView:
         """The same view with int64 indices and float64 numbers, C-contiguous: the one layout
         the kernels are compiled (and cached) for, whichever producer made the view. Arrays
         already in it are kept, not copied."""
-        index = {name: np.ascontiguousarray(getattr(self, name), np.int64) for name in _INDICES}
-        number = {name: np.ascontiguousarray(getattr(self, name), np.float64) for name in _NUMBERS}
-        return replace(self, **index, **number)
+        changed = {
+            name: np.ascontiguousarray(value, dtype)
+            for name, dtype in _LAYOUT.items()
+            if not _in_layout(value := getattr(self, name), dtype)
+        }
+        return replace(self, **changed) if changed else self
 
     def only_links(self, keep: np.ndarray) -> LocalView:
         """The same view with only the links where `keep` (E,) is true."""
@@ -250,5 +295,12 @@ class LocalView:
         )
 
 
-_INDICES = ("leader", "edge_robot", "neighbour_id")
-_NUMBERS = ("velocity", "omega", "leader_command", "rel_pos", "rel_heading")
+_LAYOUT = {
+    **dict.fromkeys(("leader", "edge_robot", "neighbour_id"), np.int64),
+    **dict.fromkeys(("velocity", "omega", "leader_command", "rel_pos", "rel_heading"), np.float64),
+}
+"""The dtype of each array of a LocalView in its compiled layout."""
+
+
+def _in_layout(value: object, dtype: type) -> bool:
+    return isinstance(value, np.ndarray) and value.dtype == dtype and value.flags.c_contiguous

@@ -5,8 +5,10 @@ robot's local view: its odometry, and for each neighbour in range and line of si
 relative pose and that neighbour's previous broadcast. The headless engine and the ROS 2
 world node both deliver exactly these views; a node splits them into its robots' batches.
 
-The live robots' broadcasts are copied once per tick (`LocalView.own`); every link hears its
-sender's row of that copy, gathered per field only when a rule reads it (`Heard`).
+The broadcast table is copied once per tick (`Medium.views`: so that the views stay what they
+were when the table changes), whole, and nothing else: a robot's own last broadcast
+(`LocalView.own`) and what each link hears are rows of that copy, gathered per field only when
+a rule reads it (`Heard`).
 
 With message loss, a link of age a (its last message arrived a ticks ago, see
 `swarm_world.sensing.neighbours`) hears the broadcast its receiver got then: row `sender` of the
@@ -36,10 +38,12 @@ class Medium:
         self.past: deque[Broadcast] = deque(maxlen=depth)
 
     def views(self, sensing: Sensing, broadcasts: Broadcast, tick: int) -> LocalView:
-        """`assemble_views` of this tick; then `broadcasts` is remembered as one tick old."""
-        view = assemble_views(sensing, broadcasts, tick, self.past)
+        """`assemble_views` of this tick over a copy of `broadcasts`, which is then remembered
+        as one tick old."""
+        said = broadcasts.copy()
+        view = assemble_views(sensing, said, tick, self.past)
         if self.past.maxlen:
-            self.past.appendleft(broadcasts.copy())
+            self.past.appendleft(said)
         return view
 
 
@@ -50,23 +54,23 @@ def assemble_views(
 
     broadcasts: one row per robot id (the whole swarm), the last thing each robot said.
     past: the broadcast tables of 1, 2, ... ticks ago, at least as many as the oldest link.
+    The views read these tables when a rule reads a field: they must not change meanwhile.
     """
-    ids = sensing.ids
-    own = broadcasts.take(ids)
-    heard = Heard(own, sensing.sender)
+    senders = sensing.ids[sensing.sender]
+    heard = Heard(broadcasts, senders)
     if sensing.age.any():
         if sensing.age.max() > len(past):
             raise ValueError(f"links {sensing.age.max()} ticks old, {len(past)} tables kept")
         table = stack([broadcasts, *(past[a] for a in range(sensing.age.max()))])
-        heard = Heard(table, sensing.age * len(broadcasts) + ids[sensing.sender])
+        heard = Heard(table, sensing.age * len(broadcasts) + senders)
     return LocalView(
         velocity=sensing.velocity,
         omega=sensing.omega,
         leader=sensing.leader,
         leader_command=sensing.leader_command,
-        own=own,
+        own=Heard(broadcasts, sensing.ids),
         edge_robot=sensing.receiver,
-        neighbour_id=ids[sensing.sender],
+        neighbour_id=senders,
         rel_pos=sensing.rel_pos,
         rel_heading=sensing.rel_heading,
         heard=heard,
