@@ -179,10 +179,11 @@ def test_launcher_names_the_dead_world_and_fails(tmp_path, ros_domain_id):
     assert "world exited with code -9" in err
 
 
-def batch(ids: list[int], leaders: int, speed: float) -> CommandBatch:
-    """A CommandBatch for robots `ids` made for `leaders` leaders, all driving at `speed`."""
+def batch(ids: list[int], leaders: int, speed: float) -> bytes:
+    """A serialized CommandBatch for robots `ids` made for `leaders` leaders, all driving at
+    `speed`."""
     command = np.tile([speed, 0.0], (len(ids), 1))
-    return wire.commands_to_msg(0, np.array(ids), command, Broadcast.initial(len(ids), leaders))
+    return wire.commands_to_raw(0, np.array(ids), command, Broadcast.initial(len(ids), leaders))
 
 
 def test_another_leader_count_is_dropped_with_a_warning_and_the_run_ends(
@@ -312,14 +313,14 @@ def test_decoding_refuses_another_leader_count():
     single = wire.robot_commands_to_raw(0, np.array([7]), np.zeros((1, 2)), own5)
     assert "values for 3 leaders" in wire.robot_commands_from_raw(single, 3)[3][0]
     with pytest.raises(wire.WireError, match="4 leaders, expected 3"):
-        wire.commands_from_msg(batch([0], leaders=4, speed=0.0), 3)
+        wire.commands_from_fields(wire.command_fields(batch([0], leaders=4, speed=0.0)), 3)
     trial, _, recorded = lossy_trial()
     trial.step()
     sensing, view, _ = recorded[-1]
     senders, heard_row, heard = distinct_heard(view)
-    msg = wire.view_to_msg(sensing.ids, view, senders, heard_row, heard)
+    raw = wire.views_to_raw(sensing.ids, view, senders, heard_row, heard)
     with pytest.raises(wire.WireError, match="3 leaders, expected 5"):
-        wire.view_from_msg(msg, Broadcast.initial(sensing.ids.size, 5))
+        wire.views_from_raw(raw, lambda ids: Broadcast.initial(ids.size, 5))
     one = wire.robot_views_to_raw(sensing.ids[:1], select(view, np.array([0])))
     assert "heard.leaders: 3, expected 5" in wire.robot_views_from_raw(one, 5)[1][0]
     decoded, errors = wire.robot_views_from_raw(one, 3)
@@ -421,8 +422,8 @@ def test_a_lossy_view_on_the_wire_decides_as_headless():
     sensing, view, _ = recorded[-1]
     assert sensing.age.any()
     senders, heard_row, heard = distinct_heard(view)
-    msg = wire.view_to_msg(sensing.ids, view, senders, heard_row, heard)
-    ids, received = wire.view_from_msg(msg, view.own)
+    raw = wire.views_to_raw(sensing.ids, view, senders, heard_row, heard)
+    ids, received = wire.views_from_raw(raw, lambda _: view.own)
     whole, sent = controller.step(view, params), controller.step(received, params)
     assert np.array_equal(ids, sensing.ids) and np.array_equal(whole.command, sent.command)
     for f in fields(Broadcast):

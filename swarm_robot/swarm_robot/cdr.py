@@ -39,14 +39,15 @@ _PRIMITIVES = {
     "double": np.dtype("<f8"),
 }
 _ARRAY = re.compile(r"^(\w+)\[(\d+)\]$")
-_SEQUENCE = re.compile(r"^sequence<(\w+)>$")
+_SEQUENCE = re.compile(r"^sequence<([\w/]+)>$")
 
 
 @dataclass(frozen=True)
 class Leaf:
     """One primitive field of a message type, nested fields flattened to a dotted path:
-    `count` values (1, or N for a fixed array) or, if `sequence`, a counted run of them;
-    dtype None is a string."""
+    `count` values (1, or N for a fixed array) or, if `sequence`, a counted run of elements
+    of `count` values each (more than 1 for a sequence of messages of fixed fields of one
+    type, such as geometry_msgs/Point); dtype None is a string."""
 
     path: str
     dtype: np.dtype | None
@@ -67,23 +68,43 @@ def leaves(msg_type: type) -> tuple[Leaf, ...]:
             out.append(Leaf(name, _PRIMITIVES[array[1]], int(array[2])))
         elif (sequence := _SEQUENCE.match(kind)) and sequence[1] in _PRIMITIVES:
             out.append(Leaf(name, _PRIMITIVES[sequence[1]], sequence=True))
+        elif sequence and (element := _uniform(_message_type(sequence[1]))):
+            out.append(Leaf(name, element.dtype, element.count, sequence=True))
         elif "/" in kind and "<" not in kind and "[" not in kind:
-            package, type_name = kind.split("/")
-            nested = getattr(importlib.import_module(f"{package}.msg"), type_name)
             out.extend(
                 Leaf(f"{name}.{leaf.path}", leaf.dtype, leaf.count, leaf.sequence)
-                for leaf in leaves(nested)
+                for leaf in leaves(_message_type(kind))
             )
         else:
             raise TypeError(f"{msg_type.__name__}.{name}: {kind} not supported")
     return tuple(out)
 
 
+def _message_type(name: str) -> type:
+    package, type_name = name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), type_name)
+
+
+def _uniform(msg_type: type) -> Leaf | None:
+    """A message type of fixed fields of one primitive type as one Leaf of all its values."""
+    found = leaves(msg_type)
+    if any(leaf.sequence or leaf.dtype != found[0].dtype for leaf in found):
+        return None
+    return Leaf("", found[0].dtype, sum(leaf.count for leaf in found))
+
+
 FIXED, SEQUENCE = 0, 1
 
 
+@cache
+def _columns(msg_type: type) -> dict[str, int]:
+    """The index of each leaf in `leaves`, by path."""
+    return {leaf.path: j for j, leaf in enumerate(leaves(msg_type))}
+
+
+@cache
 def _table(msg_type: type) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(kind, element size in bytes, count) of each leaf, for the kernels."""
+    """(kind, value size in bytes, count) of each leaf, for the kernels."""
     found = leaves(msg_type)
     kind = np.array([SEQUENCE if leaf.sequence else FIXED for leaf in found], np.int64)
     size = np.array([1 if leaf.dtype is None else leaf.dtype.itemsize for leaf in found])
@@ -98,6 +119,12 @@ def _align(offset: int, size: int) -> int:
 
 
 @njit(cache=True)
+def _bytes(kind: int, size: int, count: int, n: int) -> int:
+    """Bytes of n values of a fixed leaf, or n elements of a sequence leaf."""
+    return n * size * (count if kind == SEQUENCE else 1)
+
+
+@njit(cache=True)
 def _walk(
     buf: np.ndarray,
     base: np.ndarray,
@@ -106,8 +133,9 @@ def _walk(
     size: np.ndarray,
     count: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Where each leaf's values start in each message (bytes from base[i]), how many there
-    are, and whether the message held together (a bad one gets no values)."""
+    """Where each leaf's values start in each message (bytes from base[i]), how many values
+    (fixed) or elements (sequence) there are, and whether the message held together (a bad
+    one gets no values)."""
     m, k = base.size, kind.size
     at = np.zeros((m, k), np.int64)
     n = np.zeros((m, k), np.int64)
@@ -130,7 +158,7 @@ def _walk(
                 if c > 0:
                     offset = _align(offset, size[j])
                 at[i, j], n[i, j] = offset, c
-            offset += n[i, j] * size[j]
+            offset += _bytes(kind[j], size[j], count[j], n[i, j])
             if offset > room[i]:
                 ok[i] = False
                 break
@@ -142,18 +170,42 @@ def _walk(
 
 
 @njit(cache=True)
+def _copy(to: np.ndarray, source: np.ndarray) -> None:
+    """to[:] = source, as a loop (numba's slice assignment is ~15 times slower)."""
+    for q in range(to.size):
+        to[q] = source[q]
+
+
+@njit(cache=True)
+def _chunks(nbytes: np.ndarray) -> np.ndarray:
+    """Where each leaf's bytes (nbytes (M, K), all messages one after the other) start in one
+    buffer, each run 8-aligned, and the buffer's size (entry K)."""
+    m, k = nbytes.shape
+    start = np.zeros(k + 1, np.int64)
+    for j in range(k):
+        run = 0
+        for i in range(m):
+            run += nbytes[i, j]
+        start[j + 1] = start[j] + (run + 7) // 8 * 8
+    return start
+
+
+@njit(cache=True)
 def _gather(
     buf: np.ndarray, base: np.ndarray, at: np.ndarray, nbytes: np.ndarray, ok: np.ndarray
-) -> np.ndarray:
-    """The bytes nbytes[i] from base[i] + at[i] of every message one after the other (zeros
-    for a bad message)."""
-    out = np.zeros(nbytes.sum(), np.uint8)
-    w = 0
-    for i in range(base.size):
-        if ok[i]:
-            out[w : w + nbytes[i]] = buf[base[i] + at[i] : base[i] + at[i] + nbytes[i]]
-        w += nbytes[i]
-    return out
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each leaf's bytes (nbytes[i, j] from base[i] + at[i, j]) of every message one after
+    the other, in one buffer (zeros for a bad message), and where each leaf's run starts."""
+    start = _chunks(nbytes)
+    out = np.zeros(start[-1], np.uint8)
+    for j in range(nbytes.shape[1]):
+        w = start[j]
+        for i in range(base.size):
+            b, c = base[i] + at[i, j], nbytes[i, j]
+            if ok[i]:
+                _copy(out[w : w + c], buf[b : b + c])
+            w += c
+    return out, start
 
 
 @njit(cache=True)
@@ -164,16 +216,18 @@ def _layout(
     size: np.ndarray,
     count: np.ndarray,
     n: np.ndarray,
+    origin: int,
     write: bool,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Where each leaf's values go in each message (bytes after the header) when it holds
-    n[i, j] values of sequence leaf j, and each message's size in bytes with its header;
-    with `write`, also each sequence's uint32 count into buf."""
+    """Where each leaf's values go in each message (offsets in the payload, where the
+    message starts at `origin`: 0, or where it sits inside another) when it holds n[i, j]
+    elements of sequence leaf j, and where each message ends; with `write`, also each
+    sequence's uint32 count into buf (payload offset 0 of message i at buf[base[i]])."""
     m, k = n.shape
     at = np.zeros((m, k), np.int64)
-    sizes = np.zeros(m, np.int64)
+    end = np.zeros(m, np.int64)
     for i in range(m):
-        offset = 0
+        offset = origin
         for j in range(k):
             if kind[j] == FIXED:
                 offset = _align(offset, size[j])
@@ -187,28 +241,33 @@ def _layout(
                 if n[i, j] > 0:
                     offset = _align(offset, size[j])
             at[i, j] = offset
-            offset += n[i, j] * size[j]
-        sizes[i] = _align(offset, 4) + 4
-    return at, sizes
+            offset += _bytes(kind[j], size[j], count[j], n[i, j])
+        end[i] = offset
+    return at, end
 
 
 @njit(cache=True)
 def _scatter(
     buf: np.ndarray, base: np.ndarray, at: np.ndarray, nbytes: np.ndarray, data: np.ndarray
 ) -> None:
-    """buf[base[i] + at[i] ...] = the next nbytes[i] bytes of data, for every message."""
-    r = 0
-    for i in range(base.size):
-        buf[base[i] + at[i] : base[i] + at[i] + nbytes[i]] = data[r : r + nbytes[i]]
-        r += nbytes[i]
+    """buf[base[i] + at[i, j] ...] = the next nbytes[i, j] bytes of leaf j's run in data
+    (laid out as _gather's output), for every message and leaf."""
+    start = _chunks(nbytes)
+    for j in range(nbytes.shape[1]):
+        r = start[j]
+        for i in range(base.size):
+            b, c = base[i] + at[i, j], nbytes[i, j]
+            _copy(buf[b : b + c], data[r : r + c])
+            r += c
 
 
 @dataclass
 class Decoded:
     """Fields of M messages: a fixed field (M, count) (count 1 squeezed to (M,)), a sequence
-    concatenated over the messages with its lengths (M,) in `lengths`; `ok` (M,) is false for
-    messages that are truncated, not little-endian CDR, or whose counts run past their end
-    (their fixed values are zeros and their sequences empty)."""
+    concatenated over the messages with its lengths (M,) in `lengths`, a string as a sequence
+    of its UTF-8 bytes and terminating NUL; `ok` (M,) is false for messages that are
+    truncated, not little-endian CDR, or whose counts run past their end (their fixed values
+    are zeros and their sequences empty)."""
 
     fields: dict[str, np.ndarray]
     lengths: dict[str, np.ndarray]
@@ -216,7 +275,7 @@ class Decoded:
 
 
 def decode(msg_type: type, raws: list[bytes]) -> Decoded:
-    """The fields of serialized messages of `msg_type` (strings are skipped)."""
+    """The fields of serialized messages of `msg_type`."""
     sizes = np.array([len(r) for r in raws], np.int64)
     buf = np.frombuffer(b"".join(raws), np.uint8)
     base = np.cumsum(sizes) - sizes + len(HEADER)
@@ -225,47 +284,96 @@ def decode(msg_type: type, raws: list[bytes]) -> Decoded:
     at, n, ok = _walk(buf, base, room, kind, size, count)
     ok &= np.array([raw[: len(HEADER)] == HEADER for raw in raws], bool)
     n[~ok] = np.where(kind == FIXED, count, 0)
+    nbytes = n * size * np.where(kind == SEQUENCE, count, 1)
+    out, start = _gather(buf, base, at, nbytes, ok)
+    end = start[:-1] + nbytes.sum(axis=0)
     fields, lengths = {}, {}
     for j, leaf in enumerate(leaves(msg_type)):
-        if leaf.dtype is None:
-            continue
-        start = np.ascontiguousarray(at[:, j])
-        values = _gather(buf, base, start, n[:, j] * size[j], ok).view(leaf.dtype)
+        values = out[start[j] : end[j]].view(leaf.dtype or np.uint8)
         if leaf.sequence:
-            fields[leaf.path], lengths[leaf.path] = values, np.where(ok, n[:, j], 0)
+            fields[leaf.path], lengths[leaf.path] = values, n[:, j]
         else:
             fields[leaf.path] = values if leaf.count == 1 else values.reshape(-1, leaf.count)
     return Decoded(fields, lengths, ok)
 
 
-def encode(msg_type: type, m: int, fields: dict[str, np.ndarray], lengths: dict) -> list[bytes]:
+def encode(msg_type: type, m: int, fields: dict[str, object], lengths: dict) -> list[bytes]:
     """M serialized messages of `msg_type`: a fixed field from fields[path], (M,) or
     (M, count), or a scalar for all; a sequence from its values concatenated over the
-    messages and `lengths[path]` (M,); strings and absent fields empty or zero."""
-    found = leaves(msg_type)
-    kind, size, count = _table(msg_type)
-    n = np.zeros((m, len(found)), np.int64)
-    for j, leaf in enumerate(found):
-        if leaf.sequence:
-            n[:, j] = 1 if leaf.dtype is None else lengths.get(leaf.path, 0)
-    none = np.zeros(0, np.int64)
-    _, sizes = _layout(np.zeros(0, np.uint8), none, kind, size, count, n, False)
-    starts = np.cumsum(sizes) - sizes
-    buf = np.zeros(int(sizes.sum()), np.uint8)
-    header = np.frombuffer(HEADER, np.uint8)
-    buf[(starts[:, None] + np.arange(len(HEADER))).ravel()] = np.tile(header, m)
-    base = starts + len(HEADER)
-    at, _ = _layout(buf, base, kind, size, count, n, True)
-    for j, leaf in enumerate(found):
-        if leaf.dtype is None or leaf.path not in fields:
-            continue
-        values = fields[leaf.path]
-        if not leaf.sequence:
-            values = np.broadcast_to(values, (m, leaf.count) if leaf.count > 1 else (m,))
-        data = np.array(values, leaf.dtype).reshape(-1).view(np.uint8)
-        _scatter(buf, base, np.ascontiguousarray(at[:, j]), n[:, j] * size[j], data)
+    messages and `lengths[path]` (M,) elements; a string from a str for all, or as `decode`
+    gives it; absent fields empty or zero, paths that are no field ignored."""
+    buf, starts, sizes = _encoded(msg_type, m, fields, lengths, None)
     out = buf.tobytes()
     return [out[a:b] for a, b in zip(starts.tolist(), (starts + sizes).tolist(), strict=True)]
+
+
+def encode_one(msg_type: type, fields: dict[str, object], origin: int | None = None) -> bytes:
+    """One serialized message of `msg_type` (fields as for `encode`, each sequence as long as
+    its values); with `origin`, only its bytes as they sit inside another message from
+    payload offset `origin` on."""
+    found = leaves(msg_type)
+    lengths = {
+        leaf.path: [np.size(fields[leaf.path]) // leaf.count]
+        for leaf in found
+        if leaf.sequence and not isinstance(fields.get(leaf.path, ""), str)
+    }
+    return _encoded(msg_type, 1, fields, lengths, origin)[0].tobytes()
+
+
+def encode_sequence(item_type: type, items: list[dict[str, object]]) -> bytes:
+    """A serialized message whose one field is a sequence of `item_type` messages (such as a
+    visualization_msgs/MarkerArray), item k from the fields items[k] (as for `encode_one`)."""
+    body = struct.pack("<I", len(items))
+    for fields in items:
+        body += encode_one(item_type, fields, len(body))
+    return HEADER + body + bytes(-len(body) % 4)
+
+
+def _encoded(
+    msg_type: type, m: int, fields: dict[str, object], lengths: dict, origin: int | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(bytes, start and size of each message in them) of `encode`, or with `origin` of
+    `encode_one`."""
+    found, column = leaves(msg_type), _columns(msg_type)
+    kind, size, count = _table(msg_type)
+    n = np.zeros((m, len(found)), np.int64)
+    n[:, [j for j, leaf in enumerate(found) if leaf.dtype is None]] = 1  # "" is its NUL
+    values = {}
+    for path, value in fields.items():
+        j = column.get(path)
+        if j is None:
+            continue
+        if isinstance(value, str):
+            text = value.encode() + b"\0"
+            value, n[:, j] = np.tile(np.frombuffer(text, np.uint8), m), len(text)
+        elif found[j].sequence:
+            n[:, j] = lengths.get(path, 0)
+        values[j] = np.asarray(value)
+    none = np.zeros(0, np.int64)
+    _, end = _layout(np.zeros(0, np.uint8), none, kind, size, count, n, origin or 0, False)
+    sizes = end - origin if origin is not None else (end + 3) // 4 * 4 + len(HEADER)
+    starts = np.cumsum(sizes) - sizes
+    buf = np.zeros(int(sizes.sum()), np.uint8)
+    if origin is None:
+        header = np.frombuffer(HEADER, np.uint8)
+        buf[(starts[:, None] + np.arange(len(HEADER))).ravel()] = np.tile(header, m)
+    base = starts + len(HEADER) if origin is None else starts - origin
+    at, _ = _layout(buf, base, kind, size, count, n, origin or 0, True)
+    nbytes = n * size * np.where(kind == SEQUENCE, count, 1)
+    start = _chunks(nbytes)
+    stop = (start[:-1] + nbytes.sum(axis=0)).tolist()
+    data, start = np.zeros(start[-1], np.uint8), start.tolist()
+    for j, value in values.items():
+        leaf = found[j]
+        target = data[start[j] : stop[j]].view(leaf.dtype or np.uint8)
+        if leaf.sequence:
+            target[:] = value.reshape(-1)
+        elif leaf.count == 1:
+            target[:] = value
+        else:
+            target.reshape(m, leaf.count)[:] = value.reshape(-1, leaf.count)
+    _scatter(buf, base, at, nbytes, data)
+    return buf, starts, sizes
 
 
 def peek(msg_type: type, raw: bytes, paths: tuple[str, ...]) -> tuple:
@@ -287,7 +395,7 @@ def peek(msg_type: type, raw: bytes, paths: tuple[str, ...]) -> tuple:
                 offset += 4
                 if count:
                     offset = -(-offset // min(size, 8)) * min(size, 8)
-                offset += count * size
+                offset += count * size * leaf.count
             else:
                 step = min(leaf.dtype.itemsize, 8)
                 offset = -(-offset // step) * step

@@ -86,10 +86,9 @@ class Robots:
     """The rules and the memory (last broadcasts) of the robots of this process."""
 
     def __init__(self, ids: np.ndarray, leaders: int, params: ControllerParams) -> None:
-        self.ids = ids
+        self.ids = np.sort(ids)
         self.params = params
         self.memory = Broadcast.initial(ids.size, leaders)
-        self.row = {int(robot): k for k, robot in enumerate(ids.tolist())}
         self.ignored = 0
 
     def decide(self, ids: np.ndarray, view: LocalView) -> controller.Decision:
@@ -100,16 +99,17 @@ class Robots:
         return decision
 
     def rows(self, ids: np.ndarray) -> np.ndarray:
-        return np.array([self.row[int(robot)] for robot in ids.tolist()], np.int64)
+        """Memory rows of robots `ids`, all hosted here."""
+        return np.searchsorted(self.ids, ids)
 
-    def own(self, ids: object) -> Broadcast:
-        """The last broadcasts of robots `ids` (a message's id field); WireError if one is not
+    def own(self, ids: np.ndarray) -> Broadcast:
+        """The last broadcasts of robots `ids` (a message's ids); WireError if one is not
         hosted here."""
-        ids = np.asarray(ids, dtype=np.int64)
-        foreign = [int(robot) for robot in ids.tolist() if int(robot) not in self.row]
-        if foreign:
-            raise wire.WireError(f"robots {foreign[:5]} are not hosted here")
-        return self.memory.take(self.rows(ids))
+        rows = np.minimum(self.rows(ids), self.ids.size - 1)
+        foreign = ids[self.ids[rows] != ids]
+        if foreign.size:
+            raise wire.WireError(f"robots {foreign[:5].tolist()} are not hosted here")
+        return self.memory.take(rows)
 
 
 class RobotsNode(Node):
@@ -133,11 +133,14 @@ class RobotsNode(Node):
         self.join = self.create_publisher(Join, topics.JOIN, topics.latched())
         if self.mode == "batch":
             self.create_subscription(
-                LocalViewBatch, topics.batch_views(self.process), self.on_views, topics.INBOX
+                LocalViewBatch,
+                topics.batch_views(self.process),
+                self.on_views,
+                topics.INBOX,
+                raw=True,
             )
         controller.warm_up(self.leaders, self.params)
-        if self.mode == "per_robot":
-            wire.warm_up(self.leaders)
+        wire.warm_up(self.leaders)
         self.get_logger().info(
             f"{self.process}: robots {first}..{first + count - 1}, strategy {o.strategy}, "
             f"mode {self.mode}"
@@ -211,27 +214,32 @@ class RobotsNode(Node):
             and time.monotonic() - self.last_heard > self.options.silence_timeout
         )
 
-    def on_views(self, msg: LocalViewBatch) -> None:
+    def on_views(self, raw: bytes) -> None:
+        """Decide a serialized LocalViewBatch and answer with a serialized CommandBatch."""
         self.heard_world()
         topic = topics.batch_views(self.process)
-        if self.freshness.stale(msg.tick):
-            self.drops.drop("stale LocalViewBatch", topic, f"tick {msg.tick} answered", topic)
+        header = self.drops.decode(
+            "LocalViewBatch", lambda: topic, lambda: wire.views_header(raw), topic
+        )
+        if header is None:
+            return
+        tick, stamp = header
+        if self.freshness.stale(tick):
+            self.drops.drop("stale LocalViewBatch", topic, f"tick {tick} answered", topic)
             return
         decoded = self.drops.decode(
             "LocalViewBatch",
             lambda: topic,
-            lambda: wire.view_from_msg(msg, self.robots.own(msg.ids)),
+            lambda: wire.views_from_raw(raw, self.robots.own),
             topic,
         )
         if decoded is None:
             return
-        self.freshness.answered(msg.tick)
+        self.freshness.answered(tick)
         ids, view = decoded
         decision = self.robots.decide(ids, view)
         self.commands.publish(
-            wire.commands_to_msg(
-                msg.tick, ids, decision.command, decision.broadcast, msg.header.stamp
-            )
+            wire.commands_to_raw(tick, ids, decision.command, decision.broadcast, stamp)
         )
 
 

@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import array
 import math
+from collections.abc import Callable
 from dataclasses import fields
+from typing import Protocol
 
 import numpy as np
 from builtin_interfaces.msg import Time
 
 from swarm_msgs.msg import (
-    BroadcastBatch,
     CommandBatch,
     GroundTruth,
     LocalViewBatch,
@@ -75,129 +76,6 @@ def row_shape(name: str, leaders: int) -> tuple[int, ...]:
     }.get(name, ())
 
 
-def broadcast_to_msg(
-    ids: np.ndarray, b: Broadcast, msg: BroadcastBatch | None = None
-) -> BroadcastBatch:
-    """The broadcasts of robots `ids` (n,) as one BroadcastBatch."""
-    msg = msg or BroadcastBatch()
-    msg.leaders = b.leaders
-    msg.id = packed(ids, np.uint32)
-    for name, dtype in FIELD_DTYPES.items():
-        setattr(msg, name, packed(getattr(b, name), dtype))
-    return msg
-
-
-def check_leaders(sent: int, leaders: int) -> None:
-    """WireError unless a message made for `sent` leaders meets a receiver of `leaders`."""
-    if sent != leaders:
-        raise WireError(f"{sent} leaders, expected {leaders} (another leaders setting?)")
-
-
-def broadcast_from_msg(msg: BroadcastBatch, leaders: int) -> tuple[np.ndarray, Broadcast]:
-    """(ids (n,), Broadcast) from a BroadcastBatch for `leaders` leaders; WireError if an
-    array is off or the message has another leader count."""
-    check_leaders(int(msg.leaders), leaders)
-    ids = np.asarray(msg.id, dtype=np.int64)
-    n = ids.size
-    columns = {}
-    for name, dtype in FIELD_DTYPES.items():
-        shape = (n, *row_shape(name, leaders))
-        columns[name] = unpacked(getattr(msg, name), dtype, int(np.prod(shape)), name).reshape(
-            shape
-        )
-    return ids, Broadcast(**columns)
-
-
-def view_to_msg(
-    ids: np.ndarray,
-    view: LocalView,
-    heard_ids: np.ndarray,
-    heard_row: np.ndarray,
-    heard: Broadcast,
-    stamp: object = None,
-) -> LocalViewBatch:
-    """Local views of robots `ids` for the wire: `heard` holds each distinct neighbour's
-    broadcast once, `heard_row` (E,) names the row each link hears (`view.heard` is unused)."""
-    msg = LocalViewBatch()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.tick = int(view.tick)
-    msg.ids = packed(ids, np.uint32)
-    msg.velocity = packed(view.velocity, np.float64)
-    msg.omega = packed(view.omega, np.float64)
-    msg.leader = packed(view.leader, np.int32)
-    msg.leader_command = packed(view.leader_command, np.float64)
-    msg.edge_robot = packed(view.edge_robot, np.uint32)
-    msg.neighbour_ids = packed(view.neighbour_id, np.uint32)
-    msg.rel_x = packed(view.rel_pos[:, 0], np.float64)
-    msg.rel_y = packed(view.rel_pos[:, 1], np.float64)
-    msg.rel_heading = packed(view.rel_heading, np.float64)
-    msg.heard_row = packed(heard_row, np.uint32)
-    broadcast_to_msg(heard_ids, heard, msg.heard)
-    return msg
-
-
-def view_from_msg(msg: LocalViewBatch, own: Broadcast) -> tuple[np.ndarray, LocalView]:
-    """(ids (B,), LocalView) from a LocalViewBatch; `own` is the robots' own last broadcast."""
-    ids = np.asarray(msg.ids, dtype=np.int64)
-    b = ids.size
-    if b == 0:
-        raise WireError("no robots")
-    e = len(msg.neighbour_ids)
-    _, heard = broadcast_from_msg(msg.heard, own.leaders)
-    heard_row = unpacked(msg.heard_row, np.uint32, e, "heard_row").astype(np.int64)
-    edge_robot = unpacked(msg.edge_robot, np.uint32, e, "edge_robot").astype(np.int64)
-    if e and (
-        heard_row.max() >= len(heard) or edge_robot.max() >= b or np.any(np.diff(edge_robot) < 0)
-    ):
-        raise WireError("edge_robot or heard_row out of range or not ascending")
-    view = LocalView(
-        velocity=unpacked(msg.velocity, np.float64, 2 * b, "velocity").reshape(b, 2),
-        omega=unpacked(msg.omega, np.float64, b, "omega"),
-        leader=unpacked(msg.leader, np.int32, b, "leader").astype(np.int64),
-        leader_command=unpacked(msg.leader_command, np.float64, 2 * b, "leader_command").reshape(
-            b, 2
-        ),
-        own=own,
-        edge_robot=edge_robot,
-        neighbour_id=unpacked(msg.neighbour_ids, np.uint32, e, "neighbour_ids").astype(np.int64),
-        rel_pos=np.column_stack(
-            (
-                unpacked(msg.rel_x, np.float64, e, "rel_x"),
-                unpacked(msg.rel_y, np.float64, e, "rel_y"),
-            )
-        ),
-        rel_heading=unpacked(msg.rel_heading, np.float64, e, "rel_heading"),
-        heard=Heard(heard, heard_row),
-        tick=int(msg.tick),
-    )
-    return ids, view
-
-
-def commands_to_msg(
-    tick: int, ids: np.ndarray, command: np.ndarray, b: Broadcast, stamp: object = None
-) -> CommandBatch:
-    """The decisions of robots `ids` for `tick` as one CommandBatch."""
-    msg = CommandBatch()
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.tick = int(tick)
-    msg.ids = packed(ids, np.uint32)
-    msg.cmd_vel = packed(command, np.float64)
-    broadcast_to_msg(ids, b, msg.broadcast)
-    return msg
-
-
-def commands_from_msg(msg: CommandBatch, leaders: int) -> tuple[np.ndarray, np.ndarray, Broadcast]:
-    """(ids (n,), command (n, 2) m/s body frame, Broadcast) from a CommandBatch."""
-    ids = np.asarray(msg.ids, dtype=np.int64)
-    command = unpacked(msg.cmd_vel, np.float64, 2 * ids.size, "cmd_vel").reshape(-1, 2)
-    sent, b = broadcast_from_msg(msg.broadcast, leaders)
-    if not np.array_equal(sent, ids):
-        raise WireError("broadcast ids differ from command ids")
-    return ids, command, b
-
-
 def _row_size(name: str, leaders: int) -> int:
     return math.prod(row_shape(name, leaders))
 
@@ -208,12 +86,171 @@ def _stamp(stamp: Time | None) -> dict[str, int]:
     return {"header.stamp.sec": stamp.sec, "header.stamp.nanosec": stamp.nanosec}
 
 
+def check_leaders(sent: int, leaders: int) -> None:
+    """WireError unless a message made for `sent` leaders meets a receiver of `leaders`."""
+    if sent != leaders:
+        raise WireError(f"{sent} leaders, expected {leaders} (another leaders setting?)")
+
+
+def _broadcast_fields(prefix: str, ids: np.ndarray, b: Broadcast) -> dict[str, object]:
+    """The fields (under `prefix`) of a BroadcastBatch of robots `ids`, one row of `b` each,
+    flattened row-major (per-robot messages use the same paths, one message per row)."""
+    fields = {f"{prefix}leaders": b.leaders, f"{prefix}id": ids}
+    fields.update({f"{prefix}{name}": getattr(b, name) for name in FIELD_DTYPES})
+    return fields
+
+
+def _broadcast_rows(f: dict[str, np.ndarray], prefix: str, rows: int, leaders: int) -> Broadcast:
+    """`rows` broadcasts from decoded fields (under `prefix`) whose sizes were checked."""
+    return Broadcast(
+        **{
+            name: f[prefix + name]
+            .reshape(rows, *row_shape(name, leaders))
+            .astype(dtype, copy=False)
+            for name, dtype in FIELD_DTYPES.items()
+        }
+    )
+
+
+def _decoded(msg_type: type, raw: bytes) -> dict[str, np.ndarray]:
+    """The fields of one serialized message; WireError if it is not one."""
+    d = cdr.decode(msg_type, [raw])
+    if not d.ok[0]:
+        raise WireError("truncated or not CDR")
+    return d.fields
+
+
+def _sized(f: dict[str, np.ndarray], expected: dict[str, int]) -> None:
+    """WireError unless each sequence field f[name] of one message holds expected[name] values."""
+    for name, count in expected.items():
+        if f[name].size != count:
+            raise WireError(f"{name}: {f[name].size} values, expected {count}")
+
+
+def _broadcast_batch(
+    f: dict[str, np.ndarray], prefix: str, leaders: int
+) -> tuple[np.ndarray, Broadcast]:
+    """(ids (n,), Broadcast) of the BroadcastBatch under `prefix` of one decoded message;
+    WireError if an array is off or it was made for another leader count."""
+    check_leaders(int(f[prefix + "leaders"][0]), leaders)
+    ids = f[prefix + "id"].astype(np.int64)
+    n = ids.size
+    _sized(f, {prefix + name: n * _row_size(name, leaders) for name in FIELD_DTYPES})
+    return ids, _broadcast_rows(f, prefix, n, leaders)
+
+
+def _peek(msg_type: type, raw: bytes, paths: tuple[str, ...]) -> tuple:
+    try:
+        return cdr.peek(msg_type, raw, paths)
+    except ValueError as error:
+        raise WireError(f"{msg_type.__name__}: {error}") from error
+
+
 def view_tick(raw: bytes) -> int:
     """The tick of a serialized LocalView; WireError if it is not one."""
-    try:
-        return int(cdr.peek(LocalViewMsg, raw, ("tick",))[0])
-    except ValueError as error:
-        raise WireError(f"LocalView: {error}") from error
+    return int(_peek(LocalViewMsg, raw, ("tick",))[0])
+
+
+def views_header(raw: bytes) -> tuple[int, Time]:
+    """(tick, stamp) of a serialized LocalViewBatch; WireError if it is not one."""
+    tick, sec, nanosec = _peek(
+        LocalViewBatch, raw, ("tick", "header.stamp.sec", "header.stamp.nanosec")
+    )
+    return int(tick), Time(sec=sec, nanosec=nanosec)
+
+
+def views_to_raw(
+    ids: np.ndarray,
+    view: LocalView,
+    heard_ids: np.ndarray,
+    heard_row: np.ndarray,
+    heard: Broadcast,
+    stamp: Time | None = None,
+) -> bytes:
+    """The serialized LocalViewBatch of robots `ids`: `heard` holds each distinct neighbour's
+    broadcast once, `heard_row` (E,) names the row each link hears (`view.heard` is unused)."""
+    fields = {
+        **_stamp(stamp),
+        "tick": view.tick,
+        "ids": ids,
+        "velocity": view.velocity,
+        "omega": view.omega,
+        "leader": view.leader,
+        "leader_command": view.leader_command,
+        "edge_robot": view.edge_robot,
+        "neighbour_ids": view.neighbour_id,
+        "rel_x": view.rel_pos[:, 0],
+        "rel_y": view.rel_pos[:, 1],
+        "rel_heading": view.rel_heading,
+        "heard_row": heard_row,
+        **_broadcast_fields("heard.", heard_ids, heard),
+    }
+    return cdr.encode_one(LocalViewBatch, fields)
+
+
+def views_from_raw(
+    raw: bytes, own: Callable[[np.ndarray], Broadcast]
+) -> tuple[np.ndarray, LocalView]:
+    """(ids (B,), LocalView) of a serialized LocalViewBatch; `own(ids)` gives the robots' own
+    last broadcasts. WireError if it is malformed or made for another leader count."""
+    f = _decoded(LocalViewBatch, raw)
+    ids = f["ids"].astype(np.int64)
+    b, e = ids.size, f["neighbour_ids"].size
+    if b == 0:
+        raise WireError("no robots")
+    mine = own(ids)
+    _, heard = _broadcast_batch(f, "heard.", mine.leaders)
+    per_link = ("edge_robot", "rel_x", "rel_y", "rel_heading", "heard_row")
+    _sized(f, {"velocity": 2 * b, "omega": b, "leader": b, "leader_command": 2 * b})
+    _sized(f, dict.fromkeys(per_link, e))
+    heard_row = f["heard_row"].astype(np.int64)
+    edge_robot = f["edge_robot"].astype(np.int64)
+    if e and (
+        heard_row.max() >= len(heard) or edge_robot.max() >= b or np.any(np.diff(edge_robot) < 0)
+    ):
+        raise WireError("edge_robot or heard_row out of range or not ascending")
+    view = LocalView(
+        velocity=f["velocity"].reshape(b, 2),
+        omega=f["omega"],
+        leader=f["leader"].astype(np.int64),
+        leader_command=f["leader_command"].reshape(b, 2),
+        own=mine,
+        edge_robot=edge_robot,
+        neighbour_id=f["neighbour_ids"].astype(np.int64),
+        rel_pos=np.column_stack((f["rel_x"], f["rel_y"])),
+        rel_heading=f["rel_heading"],
+        heard=Heard(heard, heard_row),
+        tick=int(f["tick"][0]),
+    )
+    return ids, view
+
+
+def commands_to_raw(
+    tick: int, ids: np.ndarray, command: np.ndarray, b: Broadcast, stamp: Time | None = None
+) -> bytes:
+    """The serialized CommandBatch of robots `ids` for `tick`: command (n, 2) m/s body frame,
+    and their new broadcasts `b`."""
+    fields = {**_stamp(stamp), "tick": tick, "ids": ids, "cmd_vel": command}
+    return cdr.encode_one(CommandBatch, {**fields, **_broadcast_fields("broadcast.", ids, b)})
+
+
+def commands_from_fields(
+    f: dict[str, np.ndarray], leaders: int
+) -> tuple[np.ndarray, np.ndarray, Broadcast]:
+    """(ids (n,), command (n, 2) m/s body frame, Broadcast) of a CommandBatch's fields
+    (`command_fields`); WireError if an array is off or it was made for another leader count."""
+    ids = f["ids"].astype(np.int64)
+    sent, b = _broadcast_batch(f, "broadcast.", leaders)
+    _sized(f, {"cmd_vel": 2 * ids.size})
+    if not np.array_equal(sent, ids):
+        raise WireError("broadcast ids differ from command ids")
+    return ids, f["cmd_vel"].reshape(-1, 2), b
+
+
+def command_fields(raw: bytes) -> dict[str, np.ndarray]:
+    """The fields of a serialized CommandBatch (its tick and claimed ids to look at before
+    `commands_from_fields`); WireError if it is not one."""
+    return _decoded(CommandBatch, raw)
 
 
 def robot_views_to_raw(ids: np.ndarray, view: LocalView, stamp: Time | None = None) -> list[bytes]:
@@ -234,13 +271,11 @@ def robot_views_to_raw(ids: np.ndarray, view: LocalView, stamp: Time | None = No
         "rel_x": view.rel_pos[:, 0],
         "rel_y": view.rel_pos[:, 1],
         "rel_heading": view.rel_heading,
-        "heard.leaders": leaders,
-        "heard.id": view.neighbour_id,
+        **_broadcast_fields("heard.", view.neighbour_id, view.heard),
     }
     lengths = {name: links for name in ("neighbour_ids", "rel_x", "rel_y", "rel_heading")}
     lengths["heard.id"] = links
     for name in FIELD_DTYPES:
-        fields[f"heard.{name}"] = getattr(view.heard, name).ravel()
         lengths[f"heard.{name}"] = links * _row_size(name, leaders)
     return cdr.encode(LocalViewMsg, view.robots, fields, lengths)
 
@@ -271,10 +306,6 @@ def robot_views_batch(d: cdr.Decoded, own: Broadcast) -> LocalView:
     f = d.fields
     links = d.lengths["neighbour_ids"]
     e = int(links.sum())
-    heard = {
-        name: f[f"heard.{name}"].reshape(e, *row_shape(name, own.leaders)).astype(dtype, copy=False)
-        for name, dtype in FIELD_DTYPES.items()
-    }
     return LocalView(
         velocity=np.column_stack((f["odometry.linear.x"], f["odometry.linear.y"])),
         omega=f["odometry.angular.z"],
@@ -285,7 +316,7 @@ def robot_views_batch(d: cdr.Decoded, own: Broadcast) -> LocalView:
         neighbour_id=f["neighbour_ids"].astype(np.int64),
         rel_pos=np.column_stack((f["rel_x"], f["rel_y"])),
         rel_heading=f["rel_heading"],
-        heard=Broadcast(**heard),
+        heard=_broadcast_rows(f, "heard.", e, own.leaders),
         tick=int(f["tick"][0]),
     )
 
@@ -302,24 +333,15 @@ def robot_commands_to_raw(
         "id": ids,
         "cmd_vel.linear.x": command[:, 0],
         "cmd_vel.linear.y": command[:, 1],
-        "broadcast.id": ids,
+        **_broadcast_fields("broadcast.", ids, b),
     }
-    lengths = {}
-    for name in FIELD_DTYPES:
-        value = getattr(b, name)
-        fields[f"broadcast.{name}"] = value if value.ndim <= 1 else value.reshape(n, -1)
-        if name in SEQUENCES:
-            fields[f"broadcast.{name}"] = value.ravel()
-            lengths[f"broadcast.{name}"] = np.full(n, _row_size(name, b.leaders))
+    lengths = {f"broadcast.{name}": np.full(n, _row_size(name, b.leaders)) for name in SEQUENCES}
     return cdr.encode(RobotCommand, n, fields, lengths)
 
 
 def command_sender(raw: bytes) -> tuple[int, int]:
     """(tick, robot id) of a serialized RobotCommand; WireError if it is not one."""
-    try:
-        tick, robot = cdr.peek(RobotCommand, raw, ("tick", "id"))
-    except ValueError as error:
-        raise WireError(f"RobotCommand: {error}") from error
+    tick, robot = _peek(RobotCommand, raw, ("tick", "id"))
     return int(tick), int(robot)
 
 
@@ -344,16 +366,14 @@ def robot_commands_from_raw(
             else (np.zeros(0, np.int64), np.zeros((0, 2)), Broadcast.initial(0, leaders), [])
         )
         return ids, command, said, errors
-    said = {}
-    for name, dtype in FIELD_DTYPES.items():
-        said[name] = f[f"broadcast.{name}"].reshape(n, *row_shape(name, leaders)).astype(dtype)
     command = np.column_stack((f["cmd_vel.linear.x"], f["cmd_vel.linear.y"]))
-    return f["id"].astype(np.int64), command, Broadcast(**said), errors
+    return f["id"].astype(np.int64), command, _broadcast_rows(f, "broadcast.", n, leaders), errors
 
 
 def warm_up(leaders: int) -> None:
-    """Encode and decode two made-up robots' views and commands, so that the codec's kernels
-    are compiled or loaded from numba's cache now and not at the first tick."""
+    """Encode and decode two made-up robots' views and commands (batch and per robot), so
+    that the codec's kernels are compiled or loaded from numba's cache now and not at the
+    first tick."""
     own = Broadcast.initial(2, leaders)
     pair = np.array([1, 0])
     view = LocalView(
@@ -372,6 +392,45 @@ def warm_up(leaders: int) -> None:
     decoded, _ = robot_views_from_raw(robot_views_to_raw(ids, view), leaders)
     robot_views_batch(decoded, own)
     robot_commands_from_raw(robot_commands_to_raw(0, ids, np.zeros((2, 2)), own), leaders)
+    views_from_raw(views_to_raw(ids, view, ids, pair, own), lambda _: own)
+    commands_from_fields(command_fields(commands_to_raw(0, ids, np.zeros((2, 2)), own)), leaders)
+
+
+class Truth(Protocol):
+    """World-frame state of the m live robots of a tick (swarm_world.world.GroundTruth)."""
+
+    tick: int
+    time: float
+    ids: np.ndarray
+    positions: np.ndarray
+    headings: np.ndarray
+    velocities: np.ndarray
+    leader_ids: np.ndarray
+
+
+def truth_to_raw(
+    truth: Truth, boundary: np.ndarray, stamp: Time, run: str, robots: int, ranges: tuple
+) -> bytes:
+    """The serialized GroundTruth of `truth` (stamp `stamp`) with each live robot's boundary
+    flag (m,), the run's token, its initial number of robots and (radio range, robot radius)."""
+    fields = {
+        **_stamp(stamp),
+        "run": run,
+        "robots": robots,
+        "radio_range": ranges[0],
+        "robot_radius": ranges[1],
+        "tick": truth.tick,
+        "time": truth.time,
+        "ids": truth.ids,
+        "x": truth.positions[:, 0],
+        "y": truth.positions[:, 1],
+        "theta": truth.headings,
+        "vx": truth.velocities[:, 0],
+        "vy": truth.velocities[:, 1],
+        "leader_ids": truth.leader_ids,
+        "boundary": boundary,
+    }
+    return cdr.encode_one(GroundTruth, fields)
 
 
 def truth_from_msg(msg: GroundTruth) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

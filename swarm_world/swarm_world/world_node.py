@@ -181,7 +181,9 @@ class WorldNode(Node):
         self.failures = self.create_publisher(FailureEvent, topics.FAILURES, topics.latched())
         self.markers = self.create_publisher(MarkerArray, topics.MARKERS, topics.reliable(2))
         self.create_subscription(Join, topics.JOIN, self.on_join, topics.latched())
-        self.create_subscription(CommandBatch, topics.COMMANDS, self.on_commands, topics.INBOX)
+        self.create_subscription(
+            CommandBatch, topics.COMMANDS, self.on_commands, topics.INBOX, raw=True
+        )
         self.create_subscription(
             DisconnectionReport, topics.DISCONNECTION, self.on_report, topics.latched(1)
         )
@@ -266,14 +268,18 @@ class WorldNode(Node):
             return f"robot process {', '.join(names)} (robots {robots[:5]}...)"
         return f"a publisher of robots {robots[:5]}, which no process hosts"
 
-    def on_commands(self, msg: CommandBatch) -> None:
+    def on_commands(self, raw: bytes) -> None:
+        """Take a serialized CommandBatch of this tick (the timing says which it takes)."""
         self.received += 1
-        if not self.timing.takes(msg.tick, self.tick):
+        sent = self.drops.decode(
+            "CommandBatch", lambda: topics.COMMANDS, lambda: wire.command_fields(raw)
+        )
+        if sent is None or not self.timing.takes(int(sent["tick"][0]), self.tick):
             return
         decoded = self.drops.decode(
             "CommandBatch",
-            lambda: self.sender(msg.ids),
-            lambda: wire.commands_from_msg(msg, self.scenario.leaders),
+            lambda: self.sender(sent["ids"]),
+            lambda: wire.commands_from_fields(sent, self.scenario.leaders),
         )
         if decoded is not None:
             self.accept(*decoded)
@@ -343,8 +349,8 @@ class WorldNode(Node):
                 ]
             else:
                 senders, heard_row, heard = distinct_heard(part)
-                msg = wire.view_to_msg(ids[rows], part, senders, heard_row, heard, when)
-                host.outbox = [(host.publishers[-1], msg)]
+                raw = wire.views_to_raw(ids[rows], part, senders, heard_row, heard, when)
+                host.outbox = [(host.publishers[-1], raw)]
             host.send()
 
     def publish_state(self, when: Time) -> None:
@@ -352,23 +358,12 @@ class WorldNode(Node):
         truth = w.ground_truth()
         self.clock.publish(Clock(clock=when))
         if self.options.truth_every and truth.tick % self.options.truth_every == 0:
-            msg = GroundTruth()
-            msg.header.stamp = when
-            msg.tick, msg.time, msg.robots = truth.tick, truth.time, self.scenario.robots
-            msg.run = self.run_token
-            msg.ids = wire.packed(truth.ids, np.uint32)
-            msg.x = wire.packed(truth.positions[:, 0], np.float64)
-            msg.y = wire.packed(truth.positions[:, 1], np.float64)
-            msg.theta = wire.packed(truth.headings, np.float64)
-            msg.vx = wire.packed(truth.velocities[:, 0], np.float64)
-            msg.vy = wire.packed(truth.velocities[:, 1], np.float64)
-            msg.leader_ids = wire.packed(truth.leader_ids, np.uint32)
-            msg.boundary = self.broadcasts.large_boundary[truth.ids].tolist()
-            msg.radio_range, msg.robot_radius = (
-                self.scenario.radio_range,
-                self.scenario.robot_radius,
+            s = self.scenario
+            boundary = self.broadcasts.large_boundary[truth.ids]
+            ranges = (s.radio_range, s.robot_radius)
+            self.truth.publish(
+                wire.truth_to_raw(truth, boundary, when, self.run_token, s.robots, ranges)
             )
-            self.truth.publish(msg)
         if self.options.markers_every and truth.tick % self.options.markers_every == 0:
             boundary = self.broadcasts.large_boundary[truth.ids]
             self.markers.publish(
