@@ -1,9 +1,10 @@
-"""The per-robot topics' own CDR codec against rclpy's serialization, and the per-robot wire.
+"""The topics' own CDR codec against rclpy's serialization, and the per-robot wire.
 
 swarm_robot.cdr reads and writes many serialized messages at once; whatever rclpy writes it
-must read, whatever it writes rclpy must read back to the same message, and a malformed
-message must spoil only itself. wire's per-robot views and commands built on it must carry a
-robot's view and decision bit for bit.
+must read, whatever it writes rclpy must read back to the same message (strings, sequences of
+Points and Markers inside a MarkerArray included), and a malformed message must spoil only
+itself. wire's per-robot views and commands built on it must carry a robot's view and
+decision bit for bit (the batch messages: tests/test_faults.py, tests/test_system.py).
 """
 
 from __future__ import annotations
@@ -13,13 +14,16 @@ from dataclasses import fields
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
+from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_eval.config import load_trial
 from swarm_eval.experiments.engine import Trial
 from swarm_msgs.msg import RobotCommand
 from swarm_robot import cdr, controller, wire
 from swarm_robot.local_view import Broadcast
+from swarm_world import markers
 from swarm_world.sensing.medium import select
 
 LEADERS = 3
@@ -85,12 +89,7 @@ def test_encode_writes_what_rclpy_reads(views):
     d = cdr.decode(wire.LocalViewMsg, [serialize_message(m) for m in views])
     again = cdr.encode(wire.LocalViewMsg, len(views), d.fields, d.lengths)
     for msg, raw in zip(views, again, strict=True):
-        back = deserialize_message(raw, wire.LocalViewMsg)
-        back.header.frame_id, back.heard.header.frame_id = (
-            msg.header.frame_id,
-            msg.heard.header.frame_id,
-        )
-        assert back == msg
+        assert deserialize_message(raw, wire.LocalViewMsg) == msg, "frame ids (strings) too"
     rng = np.random.default_rng(1)
     commands = [random_command(rng) for _ in range(4)]
     d = cdr.decode(RobotCommand, [serialize_message(m) for m in commands])
@@ -153,3 +152,34 @@ def test_per_robot_messages_for_other_leader_counts_are_named_and_dropped():
     ids, _, said, errors = wire.robot_commands_from_raw(raws, LEADERS)
     assert "broadcast.help: 1 values for 3 leaders" in errors[0] and errors[1] == ""
     assert ids.tolist() == [commands[1].id] and len(said) == 1
+
+
+def test_markers_are_the_marker_array_rviz_reads():
+    """The serialized markers (sequences of Points and ColorRGBAs inside a sequence of
+    Markers) read back through rclpy as the MarkerArray made of message objects."""
+    scenario, params = load_trial(None, robots=40, leaders=LEADERS, seed=2)
+    trial = Trial(scenario, params)
+    for _ in range(50):
+        trial.step()
+    trial.world.sense()
+    truth, (receiver, sender) = trial.world.ground_truth(), trial.world.true_links
+    boundary = trial.broadcasts.large_boundary[truth.ids]
+    raw = markers.swarm_markers(truth, (receiver, sender), boundary, Time(sec=3, nanosec=9), 0.05)
+    robots, links = deserialize_message(raw, MarkerArray).markers
+    assert (robots.header.frame_id, robots.header.stamp.sec, robots.ns) == ("world", 3, "robots")
+    assert robots.type == Marker.SPHERE_LIST and robots.pose.orientation.w == 1.0
+    assert [(p.x, p.y, p.z) for p in robots.points] == [(x, y, 0.0) for x, y in truth.positions]
+    colours = [(c.r, c.g, c.b, c.a) for c in robots.colors]
+    expected = [
+        markers.BLUE if robot in truth.leader_ids else markers.ORANGE if edge else markers.GREY
+        for robot, edge in zip(truth.ids, boundary, strict=True)
+    ]
+    np.testing.assert_array_equal(np.float32(colours), np.float32(expected))
+    assert links.type == Marker.LINE_LIST and links.scale.x == 0.01
+    ends = [(p.x, p.y) for p in links.points]
+    once = receiver < sender
+    assert ends[0::2] == [tuple(truth.positions[k]) for k in receiver[once]]
+    assert ends[1::2] == [tuple(truth.positions[k]) for k in sender[once]]
+    again = cdr.decode(Marker, [serialize_message(robots)])
+    assert again.lengths["points"].tolist() == [len(truth.ids)]
+    np.testing.assert_array_equal(again.fields["points"].reshape(-1, 3)[:, :2], truth.positions)

@@ -1,29 +1,30 @@
-"""visualization_msgs/MarkerArray of the swarm for RViz or Foxglove (frame `world`).
+"""visualization_msgs/MarkerArray of the swarm for RViz or Foxglove (frame `world`), serialized.
 
 Robots are spheres to scale (leaders blue, robots on a large boundary orange, others grey),
-communication links thin grey lines.
+communication links thin grey lines. The array is written by swarm_robot.cdr from the
+positions as they are (one numpy pass, not a Point object per robot and link end).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point
-from std_msgs.msg import ColorRGBA
-from visualization_msgs.msg import Marker, MarkerArray
+from visualization_msgs.msg import Marker
 
+from swarm_robot import cdr
 from swarm_world.world import GroundTruth
 
 FRAME = "world"
-GREY = ColorRGBA(r=0.35, g=0.35, b=0.35, a=1.0)
-ORANGE = ColorRGBA(r=0.9, g=0.45, b=0.0, a=1.0)
-BLUE = ColorRGBA(r=0.0, g=0.3, b=0.9, a=1.0)
-LINK = ColorRGBA(r=0.6, g=0.6, b=0.6, a=0.5)
+GREY = (0.35, 0.35, 0.35, 1.0)
+ORANGE = (0.9, 0.45, 0.0, 1.0)
+BLUE = (0.0, 0.3, 0.9, 1.0)
+LINK = (0.6, 0.6, 0.6, 0.5)
+"""Colours, (r, g, b, a)."""
 
 
-def points(xy: np.ndarray) -> list[Point]:
-    """(k, 2) positions, m, as k Points (z = 0)."""
-    return [Point(x=x, y=y) for x, y in xy.tolist()]
+def points(xy: np.ndarray) -> np.ndarray:
+    """(k, 2) positions, m, as the (k, 3) values of k Points (z = 0)."""
+    return np.column_stack((xy, np.zeros(len(xy))))
 
 
 def swarm_markers(
@@ -32,27 +33,38 @@ def swarm_markers(
     boundary: np.ndarray,
     when: Time,
     robot_radius: float,
-) -> MarkerArray:
-    """Robots and links of one tick; `links` index truth.ids, `boundary` (m,) bool."""
-    robots = Marker(ns="robots", id=0, type=Marker.SPHERE_LIST, action=Marker.ADD)
-    robots.header.frame_id, robots.header.stamp = FRAME, when
-    robots.pose.orientation.w = 1.0
-    robots.scale.x = robots.scale.y = robots.scale.z = 2 * robot_radius
-    robots.points = points(truth.positions)
-    leader = np.isin(truth.ids, truth.leader_ids)
-    robots.colors = [
-        BLUE if lead else ORANGE if edge else GREY
-        for lead, edge in zip(leader.tolist(), boundary.tolist(), strict=True)
-    ]
-
+) -> bytes:
+    """Robots and links of one tick, a serialized MarkerArray; `links` index truth.ids,
+    `boundary` (m,) bool."""
+    common = {
+        "header.frame_id": FRAME,
+        "header.stamp.sec": when.sec,
+        "header.stamp.nanosec": when.nanosec,
+        "action": Marker.ADD,
+        "pose.orientation.w": 1.0,
+    }
+    leader = np.isin(truth.ids, truth.leader_ids)[:, None]
+    size = 2 * robot_radius
+    robots = {
+        **common,
+        "ns": "robots",
+        "id": 0,
+        "type": Marker.SPHERE_LIST,
+        **{f"scale.{axis}": size for axis in "xyz"},
+        "points": points(truth.positions),
+        "colors": np.where(leader, BLUE, np.where(boundary[:, None], ORANGE, GREY)),
+    }
     receiver, sender = links
     once = receiver < sender
     ends = np.empty((2 * int(once.sum()), 2))
     ends[0::2], ends[1::2] = truth.positions[receiver[once]], truth.positions[sender[once]]
-    edges = Marker(ns="links", id=1, type=Marker.LINE_LIST, action=Marker.ADD)
-    edges.header.frame_id, edges.header.stamp = FRAME, when
-    edges.pose.orientation.w = 1.0
-    edges.scale.x = 0.01
-    edges.color = LINK
-    edges.points = points(ends)
-    return MarkerArray(markers=[robots, edges])
+    edges = {
+        **common,
+        "ns": "links",
+        "id": 1,
+        "type": Marker.LINE_LIST,
+        "scale.x": 0.01,
+        **{f"color.{c}": value for c, value in zip("rgba", LINK, strict=True)},
+        "points": points(ends),
+    }
+    return cdr.encode_sequence(Marker, [robots, edges])
