@@ -546,10 +546,10 @@ class WorldNode(Node):
         self.tick = w.tick
         when = stamp(w.time)
         sensing = w.sense()
-        self.publish_state(when)
         view = self.medium.views(sensing, self.broadcasts, self.tick)
         self.answered[:] = False
         self.publish_views(view, sensing.ids, when)
+        self.publish_state(when)
         deadline = self.timing.deadline(self.options.step_timeout, next_tick, period)
         live = sensing.ids[~self.silent[sensing.ids]]
         self.wait_for_answers(executor, live, deadline)
