@@ -98,6 +98,8 @@ def test_the_documented_command_plans_swarm_launchs_processes(tmp_path):
     assert "first_id:=200" in by_name["robots_1"] and "count:=200" in by_name["robots_1"]
     assert "__node:=robots_1" in by_name["robots_1"], "each robots process its own node name"
     assert f"result_path:={tmp_path / 'result.json'}" in by_name["evaluator"]
+    sim_time = [name for name, argv in by_name.items() if "use_sim_time:=true" in argv]
+    assert sim_time == ["recorder"], "robots and evaluator take their time from the messages"
     assert all(
         n.arguments[:3] == ["--ros-args", "--params-file", str(plan.params)] for n in plan.nodes
     )

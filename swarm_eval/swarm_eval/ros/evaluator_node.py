@@ -21,6 +21,7 @@ from pathlib import Path
 
 import rclpy
 from geometry_msgs.msg import Point
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
 from swarm_eval.config import output_file
@@ -171,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     node = ros_params.start_node("evaluator", argv, EvaluatorNode)
     if node is None:
         return 2
-    with ros_params.spinning(node) as executor:
+    with ros_params.spinning(node, executor=EventsExecutor()) as executor:
         while rclpy.ok() and node.outcome is None:
             executor.spin_once(timeout_sec=0.5)
         for _ in range(10):

@@ -62,6 +62,8 @@ SWARM_TOPICS = (topics.GROUND_TRUTH, topics.JOIN)
 """Topics whose presence shows that a swarm runs on a domain."""
 RESTARTS = 3
 """How often a dead evaluator is restarted."""
+PENDING = 20
+"""Callbacks the launcher's node takes at most per look (the newest /clock, failure events)."""
 LOST = 3
 """Exit code: the run completed, but a process died during it."""
 PR_SET_PDEATHSIG = 1
@@ -299,11 +301,10 @@ def plan(
     """The processes of the run, in start order (the recorder right after the world)."""
     robots, leaders = int(shared.get("robots", 400)), int(shared.get("leaders", 5))
     ros = ["--ros-args", "--params-file", str(params_path)]
-    sim = [*ros, "-p", "use_sim_time:=true"]
     mode = "realtime" if args.realtime else "lockstep"
     procs = [Process("world", [args.world, *ros, "-p", f"mode:={mode}"], log_dir / "world.log")]
     if args.bag:
-        argv = ["recorder", *sim, "-p", f"bag:={args.bag}"]
+        argv = ["recorder", *ros, "-p", "use_sim_time:=true", "-p", f"bag:={args.bag}"]
         note = f"the bag is incomplete: swarm-bag-recover {args.bag} restores its complete chunks"
         procs.append(Process("recorder", argv, log_dir / "recorder.log", Death.LOST, note))
     bounds = [round(k * robots / args.processes) for k in range(args.processes + 1)]
@@ -312,11 +313,11 @@ def plan(
         if count:
             own = {"first_id": first, "count": count, "leaders": leaders, "mode": args.mode}
             params = [f for key, v in own.items() for f in ("-p", f"{key}:={v}")]
-            argv = ["robots", *sim, "-r", f"__node:=robots_{k}", *params]
+            argv = ["robots", *ros, "-r", f"__node:=robots_{k}", *params]
             note = "the world fails its robots (process_lost) once it has been silent"
             log = log_dir / f"robots_{k}.log"
             procs.append(Process(f"robots_{k}", argv, log, Death.LOST, note))
-    argv = ["evaluator", *sim, "-p", f"result_path:={result}"]
+    argv = ["evaluator", *ros, "-p", f"result_path:={result}"]
     procs.append(Process("evaluator", argv, log_dir / "evaluator.log", Death.RESTART))
     return procs
 
@@ -345,7 +346,7 @@ class Monitor:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.robots, self.alive, self.sim = robots, robots, 0.0
-        self.node.create_subscription(Clock, "/clock", self.on_clock, topics.reliable(10))
+        self.node.create_subscription(Clock, "/clock", self.on_clock, topics.reliable(1))
         self.node.create_subscription(
             FailureEvent, topics.FAILURES, self.on_failure, topics.latched()
         )
@@ -381,7 +382,12 @@ class Monitor:
         )
 
     def spin(self, seconds: float) -> None:
-        self.executor.spin_once(timeout_sec=seconds)
+        """Wait `seconds`, then take what came meanwhile: the newest /clock (a lockstep world
+        publishes hundreds a second; taking each one cost the launcher 4 % of a core) and the
+        failure events; print progress every 2 s."""
+        time.sleep(seconds)
+        for _ in range(PENDING):
+            self.executor.spin_once(timeout_sec=0.0)
         now = time.monotonic()
         if now - self.last >= 2.0:
             factor = (self.sim - self.last_sim) / (now - self.last)
