@@ -1,13 +1,16 @@
-"""Serialized messages of one type, many at a time: the CDR codec of the per-robot topics.
+"""Serialized messages of one type, many at a time: the CDR codec of the swarm's topics.
 
-A per-robot process sends and receives hundreds of small messages a tick; turning each into
-a Python message object (rclpy's conversion) cost 90-170 us, more than the rules' share. This
-module reads and writes the bytes that rclpy hands over with `raw=True` subscriptions and
-takes in `publish(bytes)`: plain CDR, little endian (encapsulation header 00 01 00 00), each
-primitive aligned to its size (at most 8) from the end of the header, a sequence or string
-as a uint32 count followed by its elements. It walks a message type's fields once for a
-whole batch, with one numpy gather per field over all messages, so its cost per message is
-a few microseconds. tests/test_cdr.py checks it against rclpy's own serialization.
+A per-robot process sends and receives hundreds of small messages a tick, a batch process a
+few large ones; turning them into Python message objects (rclpy's conversion) cost more than
+the rules' share. This module reads and writes the bytes that rclpy hands over with
+`raw=True` subscriptions and takes in `publish(bytes)`: plain CDR, little endian
+(encapsulation header 00 01 00 00), each primitive aligned to its size (at most 8) from the
+end of the header, a sequence or string as a uint32 count followed by its elements. It walks
+a message type's fields once for a whole batch and moves every field's bytes in one numba
+call, so its cost per message is a few microseconds. Sequences of messages of fixed fields of
+one type (geometry_msgs/Point) are sequences of their values; a message made of one sequence
+of messages (a MarkerArray) is written item by item (`encode_sequence`).
+tests/test_cdr.py checks it against rclpy's own serialization.
 """
 
 from __future__ import annotations

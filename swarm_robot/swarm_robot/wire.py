@@ -1,9 +1,12 @@
 """Conversion between the numpy types of the rules and the swarm_msgs messages.
 
 One place knows the wire layout: per-robot rows flattened row-major, with the row width of
-each Broadcast field (1, 2, L or 2L). Robot nodes, world nodes and the recorder all convert
-here. Malformed messages raise `WireError` (wrong lengths, indices out of range, or another
-leader count than the receiver's); callers drop them (swarm_robot.drops).
+each Broadcast field (1, 2, L or 2L); the batch messages (LocalViewBatch, CommandBatch) and
+the per-robot ones (LocalView, RobotCommand) share those broadcast columns. Views, commands
+and ground truth are written and read serialized (swarm_robot.cdr: nodes subscribe with
+`raw=True` and publish bytes, no rclpy message objects on the way). Malformed messages raise
+`WireError` (not CDR, wrong lengths, indices out of range, or another leader count than the
+receiver's); callers drop them (swarm_robot.drops).
 """
 
 from __future__ import annotations
@@ -86,7 +89,7 @@ def _stamp(stamp: Time | None) -> dict[str, int]:
     return {"header.stamp.sec": stamp.sec, "header.stamp.nanosec": stamp.nanosec}
 
 
-def check_leaders(sent: int, leaders: int) -> None:
+def _check_leaders(sent: int, leaders: int) -> None:
     """WireError unless a message made for `sent` leaders meets a receiver of `leaders`."""
     if sent != leaders:
         raise WireError(f"{sent} leaders, expected {leaders} (another leaders setting?)")
@@ -132,7 +135,7 @@ def _broadcast_batch(
 ) -> tuple[np.ndarray, Broadcast]:
     """(ids (n,), Broadcast) of the BroadcastBatch under `prefix` of one decoded message;
     WireError if an array is off or it was made for another leader count."""
-    check_leaders(int(f[prefix + "leaders"][0]), leaders)
+    _check_leaders(int(f[prefix + "leaders"][0]), leaders)
     ids = f[prefix + "id"].astype(np.int64)
     n = ids.size
     _sized(f, {prefix + name: n * _row_size(name, leaders) for name in FIELD_DTYPES})
