@@ -28,18 +28,30 @@ from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, segment_sum
 
 
 @kernel
-def sigma_norm(z: float, eps: float) -> float:
-    """||z||_s for a distance z in m."""
-    return (math.sqrt(1.0 + eps * z * z) - 1.0) / eps
+def sigma_root(z: float, eps: float) -> float:
+    """sqrt(1 + eps z^2): ||z||_s = (sigma_root - 1) / eps, n_ij = q_ij / sigma_root."""
+    return math.sqrt(1.0 + eps * z * z)
 
 
 @kernel
-def bump(z: float, h: float) -> float:
-    """rho_h(z)."""
+def sigma_norm(z: float, eps: float) -> float:
+    """||z||_s for a distance z in m."""
+    return (sigma_root(z, eps) - 1.0) / eps
+
+
+@kernel
+def bump_angle(z: float, h: float) -> float:
+    """The cosine's argument in rho_h(z) on [h, 1]: pi (z - h) / (1 - h)."""
+    return np.pi * (z - h) / (1.0 - h)
+
+
+@kernel
+def bump(z: float, h: float, angle: float) -> float:
+    """rho_h(z), given angle = bump_angle(z, h)."""
     if z < h:
         return 1.0
     if z <= 1.0:
-        return 0.5 * (1.0 + math.cos(np.pi * (z - h) / (1.0 - h)))
+        return 0.5 * (1.0 + math.cos(angle))
     return 0.0
 
 
@@ -104,20 +116,21 @@ def flocking_kernel(
     r_a = sigma_norm(radio_range / unit, eps)
     d_a = sigma_norm(lattice_distance / unit, eps)
     links = x.shape[0]
-    z, pull = np.empty(links), np.empty(links)
+    reach, angle, pull = np.empty(links), np.empty(links), np.empty(links)
     lattice_x, lattice_y = np.empty(links), np.empty(links)
     match_x, match_y = np.empty(links), np.empty(links)
     for e in range(links):  # no branch and no call: the compiler vectorises it
-        z[e] = sigma_norm(distance[e] / unit, eps)
-        pull[e] = action(z[e] - d_a, a, b)
-        scaled = distance[e] / unit
-        scale = math.sqrt(1.0 + eps * (scaled * scaled))
-        lattice_x[e], lattice_y[e] = x[e] / unit / scale, y[e] / unit / scale
+        root = sigma_root(distance[e] / unit, eps)
+        z = (root - 1.0) / eps
+        pull[e] = action(z - d_a, a, b)
+        reach[e] = z / r_a
+        angle[e] = bump_angle(reach[e], h)
+        lattice_x[e], lattice_y[e] = x[e] / unit / root, y[e] / unit / root
     force = np.empty((start.shape[0], 2))
     for r in range(start.shape[0]):
         first, n = start[r], count[r]
         for e in range(first, first + n):
-            adjacency = bump(z[e] / r_a, h)
+            adjacency = bump(reach[e], h, angle[e])
             magnitude = adjacency * pull[e]
             lattice_x[e] = magnitude * lattice_x[e]
             lattice_y[e] = magnitude * lattice_y[e]
