@@ -56,11 +56,11 @@ def raw_density_kernel(
     """(B,) robots/m^2, the weighted neighbour count over the observable area A_r (m^2): the
     disc of radio range with the widest exterior sector set to an average closed one."""
     weight = np.empty(distance.shape[0])
+    for e in range(distance.shape[0]):
+        weight[e] = close_weight if distance[e] < close_range else 1.0
     raw = np.empty(start.shape[0])
     for r in range(start.shape[0]):
         first, n = start[r], count[r]
-        for e in range(first, first + n):
-            weight[e] = close_weight if distance[e] < close_range else 1.0
         opening, filler = 0.0, 0.0
         if boundary[r]:
             opening = min(gap[r], 2 * np.pi)
@@ -81,12 +81,10 @@ def averaged_kernel(
     start: np.ndarray, count: np.ndarray, heard_raw: np.ndarray, rows: np.ndarray, raw: np.ndarray
 ) -> np.ndarray:
     """(B,) (rho_raw(r) + sum_n rho_raw(n)) / (1 + |N_r|)."""
-    heard = np.empty(rows.shape[0])
+    heard = heard_raw[rows]
     averaged = np.empty(start.shape[0])
     for r in range(start.shape[0]):
         first, n = start[r], count[r]
-        for e in range(first, first + n):
-            heard[e] = heard_raw[rows[e]]
         averaged[r] = (raw[r] + segment_sum(heard, first, n)) / (1.0 + n)
     return averaged
 
@@ -121,15 +119,15 @@ def density_kernel(
 ) -> np.ndarray:
     """(B, 2) -sum_n pbar_r(n) phi(rho(n) - rho*), the neighbours' averaged densities heard."""
     push_x, push_y = np.empty(x.shape[0]), np.empty(x.shape[0])
+    for e in range(x.shape[0]):  # selects, no branch: the compiler vectorises it
+        diff = heard_density[rows[e]] - target
+        length = distance[e] if diff <= 0 else radio_range - distance[e]
+        magnitude = -diff * abs(diff) * length
+        push_x[e] = magnitude * unit_component(x[e], distance[e])
+        push_y[e] = magnitude * unit_component(y[e], distance[e])
     force = np.empty((start.shape[0], 2))
     for r in range(start.shape[0]):
         first, n = start[r], count[r]
-        for e in range(first, first + n):
-            diff = heard_density[rows[e]] - target
-            length = distance[e] if diff <= 0 else radio_range - distance[e]
-            magnitude = -diff * abs(diff) * length
-            push_x[e] = magnitude * unit_component(x[e], distance[e])
-            push_y[e] = magnitude * unit_component(y[e], distance[e])
         force[r, 0] = segment_sum(push_x, first, n)
         force[r, 1] = segment_sum(push_y, first, n)
     return force

@@ -22,7 +22,7 @@ import numpy as np
 
 from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
 from swarm_robot.params import ControllerParams
-from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, precedes, unit_component
+from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, unit_component
 
 
 @dataclass
@@ -68,6 +68,12 @@ def propagate(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> Leader
     )
 
 
+_ID_SPAN = 1 << 32
+"""Neighbour ids are below it: hops * _ID_SPAN + id orders by hops, then by the smaller id."""
+_NONE = np.iinfo(np.int64).max
+"""The key of no predecessor."""
+
+
 @kernel
 def propagate_kernel(
     start: np.ndarray,
@@ -99,30 +105,36 @@ def propagate_kernel(
     out_velocity = np.zeros((robots, leaders, 2))
     out_direction = np.zeros((robots, leaders, 2))
     out_help = np.zeros((robots, leaders))
+    pred, best = np.empty(leaders, np.int64), np.empty(leaders, np.int64)
     for r in range(robots):
         first, n = start[r], count[r]
+        pred[:], best[:] = -1, _NONE
+        for e in range(first, first + n):  # per leader the first link of the lowest key
+            row, tie = rows[e], neighbour_id[e]
+            for lead in range(leaders):
+                heard = int(heard_hops[row, lead])
+                key = heard * _ID_SPAN + tie if heard < limit else _NONE
+                if key < best[lead]:
+                    pred[lead], best[lead] = e, key
         for lead in range(leaders):
-            pred, best, best_id = -1, 0, -1
-            for e in range(first, first + n):
-                heard = int(heard_hops[rows[e], lead])
-                if heard < limit and precedes(heard, neighbour_id[e], best, best_id):
-                    pred, best, best_id = e, heard, neighbour_id[e]
             if leader[r] == lead:
                 hops[r, lead] = 0
                 out_velocity[r, lead, 0], out_velocity[r, lead, 1] = velocity[r, 0], velocity[r, 1]
                 out_help[r, lead] = max(help_neighbours - n, 0)
                 continue
-            if pred < 0:
+            e = pred[lead]
+            if e < 0:
                 continue
-            if best + 1 <= max_hops:
-                hops[r, lead] = best + 1
-            c, s, row = turn_cos[pred], turn_sin[pred], rows[pred]
+            hop = best[lead] // _ID_SPAN
+            if hop + 1 <= max_hops:
+                hops[r, lead] = hop + 1
+            c, s, row = turn_cos[e], turn_sin[e], rows[e]
             their_x, their_y = heard_velocity[row, lead, 0], heard_velocity[row, lead, 1]
             out_velocity[r, lead, 0] = c * their_x - s * their_y
             out_velocity[r, lead, 1] = s * their_x + c * their_y
-            toward_x = unit_component(x[pred], distance[pred])
-            toward_y = unit_component(y[pred], distance[pred])
-            if heard_hops[row, lead] == 0:
+            toward_x = unit_component(x[e], distance[e])
+            toward_y = unit_component(y[e], distance[e])
+            if hop == 0:
                 out_direction[r, lead, 0], out_direction[r, lead, 1] = toward_x, toward_y
             else:
                 said_x, said_y = heard_direction[row, lead, 0], heard_direction[row, lead, 1]
