@@ -22,7 +22,14 @@ import numpy as np
 
 from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
 from swarm_robot.params import ControllerParams
-from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, unit_component
+from swarm_robot.rules.neighbourhood import (
+    ID_SPAN,
+    NO_KEY,
+    Neighbourhood,
+    hop_key,
+    kernel,
+    unit_component,
+)
 
 
 @dataclass
@@ -68,12 +75,6 @@ def propagate(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> Leader
     )
 
 
-_ID_SPAN = 1 << 32
-"""Neighbour ids are below it: hops * _ID_SPAN + id orders by hops, then by the smaller id."""
-_NONE = np.iinfo(np.int64).max
-"""The key of no predecessor."""
-
-
 @kernel
 def propagate_kernel(
     start: np.ndarray,
@@ -108,12 +109,12 @@ def propagate_kernel(
     pred, best = np.empty(leaders, np.int64), np.empty(leaders, np.int64)
     for r in range(robots):
         first, n = start[r], count[r]
-        pred[:], best[:] = -1, _NONE
-        for e in range(first, first + n):  # per leader the first link of the lowest key
+        pred[:], best[:] = -1, NO_KEY
+        for e in range(first, first + n):  # per leader, the first link of the lowest key
             row, tie = rows[e], neighbour_id[e]
             for lead in range(leaders):
                 heard = int(heard_hops[row, lead])
-                key = heard * _ID_SPAN + tie if heard < limit else _NONE
+                key = hop_key(heard, tie) if heard < limit else NO_KEY
                 if key < best[lead]:
                     pred[lead], best[lead] = e, key
         for lead in range(leaders):
@@ -125,7 +126,7 @@ def propagate_kernel(
             e = pred[lead]
             if e < 0:
                 continue
-            hop = best[lead] // _ID_SPAN
+            hop = best[lead] // ID_SPAN
             if hop + 1 <= max_hops:
                 hops[r, lead] = hop + 1
             c, s, row = turn_cos[e], turn_sin[e], rows[e]

@@ -142,11 +142,17 @@ def next_by_bearing(bearing: np.ndarray, start: np.ndarray, count: np.ndarray) -
     return following
 
 
+ID_SPAN = 1 << 32
+"""Neighbour ids are in [0, ID_SPAN): see `hop_key`."""
+NO_KEY = int(np.iinfo(np.int64).max)
+"""Above every `hop_key`: the key of no choice yet."""
+
+
 @kernel
-def precedes(key: int, neighbour: int, best_key: int, best_neighbour: int) -> bool:
-    """(key, neighbour id) is lexicographically below the best so far (best_neighbour -1:
-    none yet). The tie-break of every minimum-hop choice: the smaller neighbour id."""
-    return best_neighbour < 0 or key < best_key or (key == best_key and neighbour < best_neighbour)
+def hop_key(hops: int, neighbour: int) -> int:
+    """hops * ID_SPAN + neighbour: keys order as (hops, neighbour id) pairs, so the lowest key
+    is the minimum-hop choice with the tie-break of every such choice, the smaller id."""
+    return hops * ID_SPAN + neighbour
 
 
 @dataclass

@@ -17,7 +17,14 @@ import numpy as np
 
 from swarm_robot.local_view import HOPS_UNKNOWN, LocalView
 from swarm_robot.params import ControllerParams
-from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, precedes, unit_component
+from swarm_robot.rules.neighbourhood import (
+    ID_SPAN,
+    NO_KEY,
+    Neighbourhood,
+    hop_key,
+    kernel,
+    unit_component,
+)
 
 
 @dataclass
@@ -76,28 +83,26 @@ def thickness_kernel(
     h_out, ema, pred_out = np.empty(robots, np.int32), np.empty(robots), np.empty(robots, np.int64)
     for r in range(robots):
         first, n = start[r], count[r]
-        b_min = HOPS_UNKNOWN - 1
-        for e in range(first, first + n):
-            b_n = int(heard_boundary_hops[rows[e]])
-            if reduced[e] and b_n < HOPS_UNKNOWN:
-                b_min = min(b_min, b_n)
+        b_min, t_max = HOPS_UNKNOWN - 1, 0
+        for e in range(first, first + n):  # selects, no branch
+            row = rows[e]
+            b_n, t_n = int(heard_boundary_hops[row]), int(heard_thickness[row])
+            h_n = int(heard_centre_hops[row])
+            b_min = min(b_min, b_n) if reduced[e] & (b_n < HOPS_UNKNOWN) else b_min
+            t_max = max(t_max, t_n) if reduced[e] & (t_n + lam >= h_n) else t_max
         b = 0 if large[r] else min(b_min + 1, HOPS_UNKNOWN)
         b_known = b if b < HOPS_UNKNOWN else 0
-        t = b_known
-        for e in range(first, first + n):
-            t_n, h_n = int(heard_thickness[rows[e]]), int(heard_centre_hops[rows[e]])
-            if reduced[e] and t_n + lam >= h_n:
-                t = max(t, t_n)
-        pred, h_pred, pred_id = -1, 0, -1
-        for e in range(first, first + n):
-            h_n = int(heard_centre_hops[rows[e]])
-            same = reduced[e] and int(heard_thickness[rows[e]]) == t
-            if same and precedes(h_n, neighbour_id[e], h_pred, pred_id):
-                pred, h_pred, pred_id = e, h_n, neighbour_id[e]
+        t = max(b_known, t_max)
+        pred, best = -1, NO_KEY
+        for e in range(first, first + n):  # the first link of the lowest key
+            if reduced[e] and int(heard_thickness[rows[e]]) == t:
+                key = hop_key(int(heard_centre_hops[rows[e]]), neighbour_id[e])
+                if key < best:
+                    pred, best = e, key
         if t == b_known:
             h, pred = 0, -1
         elif pred >= 0:
-            h = h_pred + 1
+            h = best // ID_SPAN + 1
         else:
             h = t + lam + 1
         b_out[r], t_out[r], h_out[r], pred_out[r] = b, t, h, pred
