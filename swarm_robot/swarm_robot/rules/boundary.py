@@ -66,6 +66,20 @@ def detect(view: LocalView, nb: Neighbourhood, p: ControllerParams) -> BoundaryS
 
 
 @kernel
+def square_threshold(limit: float) -> float:
+    """The least d with math.sqrt(d) >= limit, so that `d >= square_threshold(limit)` is
+    `math.sqrt(d) >= limit` without the root (a correctly rounded sqrt is monotone)."""
+    if not limit > 0.0:
+        return 0.0 if limit <= 0.0 else limit
+    square = limit * limit
+    while math.sqrt(square) >= limit:
+        square = np.nextafter(square, 0.0)
+    while math.sqrt(square) < limit:
+        square = np.nextafter(square, np.inf)
+    return square
+
+
+@kernel
 def boundary_kernel(
     start: np.ndarray,
     count: np.ndarray,
@@ -95,6 +109,7 @@ def boundary_kernel(
     gap, angle, closed_mean = np.empty(robots), np.empty(robots), np.empty(robots)
     left, right = np.full(robots, -1, np.int64), np.full(robots, -1, np.int64)
     closed_gap = np.empty(x.shape[0])
+    apart = square_threshold(radio_range)
     for b in range(robots):
         first, n = start[b], count[b]
         widest, closed = -1.0, 0
@@ -110,7 +125,7 @@ def boundary_kernel(
                 elif turn >= 2 * np.pi:
                     turn -= 2 * np.pi
             dx, dy = x[after] - x[e], y[after] - y[e]
-            is_open = alone or turn > open_angle or math.sqrt(dx * dx + dy * dy) >= radio_range
+            is_open = alone or turn > open_angle or dx * dx + dy * dy >= apart
             closed_gap[e] = 0.0 if is_open else turn
             if is_open and turn > widest:
                 widest, left[b] = turn, e

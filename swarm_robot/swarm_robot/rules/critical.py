@@ -63,23 +63,23 @@ def critical_kernel(
     has_critical = np.zeros(robots, np.bool_)
     leader_near = np.zeros(robots, np.bool_)
     force = np.zeros((robots, 2))
+    leaders = leader_hops.shape[1]
     for b in range(robots):
         first, last = start[b], start[b] + count[b]
+        near, held = False, False
         for e in range(first, last):
+            row = rows[e]
             to_leader = False
-            for leader in range(leader_hops.shape[1]):
-                to_leader |= leader_hops[rows[e], leader] == 0
-            leader_near[b] |= to_leader
-            alone = True
-            if not to_leader:
-                for k in range(first, last):
-                    if k != e:
-                        dx, dy = x[k] - x[e], y[k] - y[e]
-                        if dx * dx + dy * dy < closing:
-                            alone = False
-                            break
+            for leader in range(leaders):
+                to_leader |= leader_hops[row, leader] == 0
+            near |= to_leader
+            alone, k = True, last if to_leader else first
+            while alone and k < last:  # most links close a triangle with the first other link
+                dx, dy = x[k] - x[e], y[k] - y[e]
+                alone = k == e or not dx * dx + dy * dy < closing
+                k += 1
             critical[e] = alone
-            has_critical[b] |= alone
+            held |= alone
             d = distance[e]
             if alone and d > slack and d > 0.0:
                 tense[b] = True
@@ -87,6 +87,7 @@ def critical_kernel(
                 pull = min(pull, cap)
                 force[b, 0] += pull * x[e] / d
                 force[b, 1] += pull * y[e] / d
+        leader_near[b], has_critical[b] = near, held
     return critical, tense, has_critical, leader_near, force
 
 

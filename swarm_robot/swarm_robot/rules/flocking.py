@@ -126,19 +126,21 @@ def flocking_kernel(
         reach[e] = z / r_a
         angle[e] = bump_angle(reach[e], h)
         lattice_x[e], lattice_y[e] = x[e] / unit / root, y[e] / unit / root
+    adjacency = reach
+    for e in range(links):  # the cosines, in a loop of their own
+        adjacency[e] = bump(reach[e], h, angle[e])
     force = np.empty((start.shape[0], 2))
     for r in range(start.shape[0]):
         first, n = start[r], count[r]
         for e in range(first, first + n):
-            adjacency = bump(reach[e], h, angle[e])
-            magnitude = adjacency * pull[e]
+            magnitude = adjacency[e] * pull[e]
             lattice_x[e] = magnitude * lattice_x[e]
             lattice_y[e] = magnitude * lattice_y[e]
             heard_x, heard_y = heard_velocity[rows[e], 0], heard_velocity[rows[e], 1]
             theirs_x = turn_cos[e] * heard_x - turn_sin[e] * heard_y
             theirs_y = turn_sin[e] * heard_x + turn_cos[e] * heard_y
-            match_x[e] = adjacency * (theirs_x - velocity[r, 0])
-            match_y[e] = adjacency * (theirs_y - velocity[r, 1])
+            match_x[e] = adjacency[e] * (theirs_x - velocity[r, 0])
+            match_y[e] = adjacency[e] * (theirs_y - velocity[r, 1])
         neighbours = max(n, 1)
         force[r, 0] = weight_lattice * segment_sum(lattice_x, first, n) + weight_consensus * (
             segment_sum(match_x, first, n) / neighbours

@@ -84,12 +84,16 @@ def unit_component(component: float, distance: float) -> float:
 @kernel
 def segments(edge_robot: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarray]:
     """((B,) first link, (B,) number of links) of each robot, from ascending `edge_robot`."""
-    count = np.zeros(robots, np.int64)
+    start = np.empty(robots, np.int64)
+    robot = 0
     for e in range(edge_robot.shape[0]):
-        count[edge_robot[e]] += 1
-    start = np.zeros(robots, np.int64)
-    for b in range(1, robots):
-        start[b] = start[b - 1] + count[b - 1]
+        while robot <= edge_robot[e]:  # robots up to e's own start at e
+            start[robot] = e
+            robot += 1
+    start[robot:] = edge_robot.shape[0]
+    count = np.empty(robots, np.int64)
+    count[:-1] = start[1:] - start[:-1]
+    count[-1:] = edge_robot.shape[0] - start[-1:]
     return start, count
 
 
