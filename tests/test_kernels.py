@@ -19,8 +19,17 @@ import pytest
 
 from swarm_eval.config import load_trial
 from swarm_eval.experiments.engine import Trial
-from swarm_robot.local_view import Broadcast
-from swarm_robot.rules.neighbourhood import next_by_bearing, segment_sum, segments
+from swarm_robot.local_view import HOPS_UNKNOWN, Broadcast
+from swarm_robot.rules.boundary import square_threshold
+from swarm_robot.rules.gabriel import gabriel_kernel
+from swarm_robot.rules.neighbourhood import (
+    ID_SPAN,
+    NO_KEY,
+    hop_key,
+    next_by_bearing,
+    segment_sum,
+    segments,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -136,3 +145,53 @@ def test_links_are_ordered_by_bearing_per_robot_ties_by_link_and_nan_last():
     following = next_by_bearing(bearing, start, count)
     # robot 0 counter-clockwise: 4 (0.5), 2 (1.0), 0 (3.0), 3 (3.0), 1 (nan), back to 4
     np.testing.assert_array_equal(following, [3, 4, 0, 1, 2, 6, 5, 7])
+
+
+def test_segments_of_robots_without_links_at_the_start_middle_and_end():
+    start, count = segments(np.array([1, 1, 3, 3, 3, 4]), 6)
+    np.testing.assert_array_equal(start, [0, 0, 2, 2, 5, 6])
+    np.testing.assert_array_equal(count, [0, 2, 0, 3, 1, 0])
+    start, count = segments(np.zeros(0, np.int64), 2)
+    np.testing.assert_array_equal(start, [0, 0])
+    np.testing.assert_array_equal(count, [0, 0])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_gabriel_kernel_keeps_exactly_the_links_no_other_neighbour_blocks(seed):
+    """Robots of 0 to 9 links (four links are tested at a time, so every remainder occurs)
+    against the condition written out pair by pair."""
+    rng = np.random.default_rng(seed)
+    count = np.tile(np.arange(10), 3)
+    start = np.cumsum(count) - count
+    x, y = rng.uniform(-1.2, 1.2, (2, count.sum()))
+    x[start[count > 2]] = y[start[count > 2]] = np.nan  # a broken link blocks nothing
+    kept = gabriel_kernel(start, count, x, y)
+    for s, n in zip(start, count, strict=True):
+        qx, qy = x[s : s + n], y[s : s + n]
+        with np.errstate(invalid="ignore"):  # [n, w]: w blocks n
+            blocked = (qx * qx + qy * qy)[None, :] < qx[:, None] * qx + qy[:, None] * qy
+        np.testing.assert_array_equal(kept[s : s + n], ~blocked.any(axis=1))
+    assert 0 < kept.mean() < 1
+
+
+def test_hop_key_orders_by_hops_then_by_the_smaller_neighbour_id():
+    rng = np.random.default_rng(0)
+    hops = rng.choice([0, 1, 2, HOPS_UNKNOWN - 1], 400)
+    ids = rng.choice([0, 1, 7, ID_SPAN - 1], 400)
+    keys = np.array([hop_key(int(h), int(i)) for h, i in zip(hops, ids, strict=True)])
+    assert (keys < NO_KEY).all()
+    np.testing.assert_array_equal(np.argsort(keys, kind="stable"), np.lexsort((ids, hops)))
+    np.testing.assert_array_equal(keys // ID_SPAN, hops)
+
+
+def test_square_threshold_compares_like_the_root():
+    rng = np.random.default_rng(0)
+    for limit in [*rng.uniform(0.01, 3.0, 300), 1.2, 0.0, np.inf, np.nan]:
+        threshold = square_threshold(limit)
+        near = limit * limit if np.isfinite(limit) else 1.0
+        squares = [near, 0.0, np.inf, np.nan, threshold]
+        for _ in range(3):
+            squares += [np.nextafter(squares[-2], 0.0), np.nextafter(squares[-1], np.inf)]
+        for square in squares:
+            with np.errstate(invalid="ignore"):
+                assert (square >= threshold) == (np.sqrt(square) >= limit), (limit, square)
