@@ -110,27 +110,26 @@ def boundary_kernel(
     left, right = np.full(robots, -1, np.int64), np.full(robots, -1, np.int64)
     closed_gap = np.empty(x.shape[0])
     apart = square_threshold(radio_range)
+    links = x.shape[0]
+    turn, is_open = np.empty(links), np.empty(links, np.bool_)
+    next_bearing, next_x, next_y = bearing[following], x[following], y[following]
+    full = 2 * np.pi
+    for e in range(links):  # selects, no branch, no gather
+        wrapped = next_bearing[e] - bearing[e]
+        wrapped = wrapped - full if wrapped >= full else wrapped
+        wrapped = wrapped + full if wrapped < 0 else wrapped
+        alone = following[e] == e
+        turn[e] = full if alone else wrapped
+        dx, dy = next_x[e] - x[e], next_y[e] - y[e]
+        is_open[e] = alone | (turn[e] > open_angle) | (dx * dx + dy * dy >= apart)
+        closed_gap[e] = 0.0 if is_open[e] else turn[e]
     for b in range(robots):
         first, n = start[b], count[b]
         widest, closed = -1.0, 0
         for e in range(first, first + n):
-            after = following[e]
-            alone = after == e
-            if alone:
-                turn = 2 * np.pi
-            else:
-                turn = bearing[after] - bearing[e]
-                if turn < 0:
-                    turn += 2 * np.pi
-                elif turn >= 2 * np.pi:
-                    turn -= 2 * np.pi
-            dx, dy = x[after] - x[e], y[after] - y[e]
-            is_open = alone or turn > open_angle or dx * dx + dy * dy >= apart
-            closed_gap[e] = 0.0 if is_open else turn
-            if is_open and turn > widest:
-                widest, left[b] = turn, e
-            if not is_open:
-                closed += 1
+            if is_open[e] and turn[e] > widest:
+                widest, left[b] = turn[e], e
+            closed += not is_open[e]
         boundary[b] = widest >= 0 or n == 0
         gap[b] = 2 * np.pi if n == 0 else widest
         if left[b] >= 0:

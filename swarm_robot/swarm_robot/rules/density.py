@@ -119,8 +119,9 @@ def density_kernel(
 ) -> np.ndarray:
     """(B, 2) -sum_n pbar_r(n) phi(rho(n) - rho*), the neighbours' averaged densities heard."""
     push_x, push_y = np.empty(x.shape[0]), np.empty(x.shape[0])
-    for e in range(x.shape[0]):  # selects, no branch: the compiler vectorises it
-        diff = heard_density[rows[e]] - target
+    heard = heard_density[rows]
+    for e in range(x.shape[0]):  # selects, no branch, no gather: the compiler vectorises it
+        diff = heard[e] - target
         length = distance[e] if diff <= 0 else radio_range - distance[e]
         magnitude = -diff * abs(diff) * length
         push_x[e] = magnitude * unit_component(x[e], distance[e])
