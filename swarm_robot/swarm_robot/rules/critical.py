@@ -64,6 +64,23 @@ def critical_kernel(
     leader_near = np.zeros(robots, np.bool_)
     force = np.zeros((robots, 2))
     leaders = leader_hops.shape[1]
+    closes = np.empty(links, np.bool_)
+    for b in range(robots):
+        first, last = start[b], start[b] + count[b]
+        for e0 in range(first, last, 4):  # links e0..e3; past the last, the last link again
+            e1, e2, e3 = min(e0 + 1, last - 1), min(e0 + 2, last - 1), min(e0 + 3, last - 1)
+            x0, x1, x2, x3 = x[e0], x[e1], x[e2], x[e3]
+            y0, y1, y2, y3 = y[e0], y[e1], y[e2], y[e3]
+            c0 = c1 = c2 = c3 = False
+            k = first
+            while k < last and not (k >= first + 2 and c0 & c1 & c2 & c3):  # mostly 2 rounds
+                xk, yk = x[k], y[k]
+                c0 |= (k != e0) & ((xk - x0) * (xk - x0) + (yk - y0) * (yk - y0) < closing)
+                c1 |= (k != e1) & ((xk - x1) * (xk - x1) + (yk - y1) * (yk - y1) < closing)
+                c2 |= (k != e2) & ((xk - x2) * (xk - x2) + (yk - y2) * (yk - y2) < closing)
+                c3 |= (k != e3) & ((xk - x3) * (xk - x3) + (yk - y3) * (yk - y3) < closing)
+                k += 1
+            closes[e0], closes[e1], closes[e2], closes[e3] = c0, c1, c2, c3
     for b in range(robots):
         first, last = start[b], start[b] + count[b]
         near, held = False, False
@@ -73,11 +90,7 @@ def critical_kernel(
             for leader in range(leaders):
                 to_leader |= leader_hops[row, leader] == 0
             near |= to_leader
-            alone, k = True, last if to_leader else first
-            while alone and k < last:  # most links close a triangle with the first other link
-                dx, dy = x[k] - x[e], y[k] - y[e]
-                alone = k == e or not dx * dx + dy * dy < closing
-                k += 1
+            alone = to_leader or not closes[e]
             critical[e] = alone
             held |= alone
             d = distance[e]

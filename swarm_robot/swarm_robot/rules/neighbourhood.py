@@ -124,25 +124,33 @@ def full_turn(angle: np.ndarray) -> np.ndarray:
 def next_by_bearing(bearing: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
     """(E,) for each link, the robot's next link counter-clockwise (itself if alone).
 
-    Each robot's links are insertion-sorted by bearing, nan last; a stable sort, so equal
-    bearings keep the order of their links.
+    Each robot's links are ordered by bearing, nan last, equal bearings in the order of their
+    links (a stable sort): a link's place is the number of links before it in that order,
+    counted without a branch for four links at a time (as gabriel_kernel does).
     """
-    following = np.empty(bearing.shape[0], np.int64)
-    order = np.empty(bearing.shape[0], np.int64)
-    key = np.empty(bearing.shape[0])
+    links = bearing.shape[0]
+    key = np.empty(links)
+    for e in range(links):
+        key[e] = np.inf if math.isnan(bearing[e]) else bearing[e]
+    following = np.empty(links, np.int64)
+    order = np.empty(links, np.int64)
     for b in range(start.shape[0]):
-        first, n = start[b], count[b]
-        for link in range(first, first + n):
-            angle = np.inf if math.isnan(bearing[link]) else bearing[link]
-            j = link
-            while j > first and angle < key[j - 1]:
-                key[j], order[j] = key[j - 1], order[j - 1]
-                j -= 1
-            key[j], order[j] = angle, link
-        for k in range(n - 1):
-            following[order[first + k]] = order[first + k + 1]
-        if n:
-            following[order[first + n - 1]] = order[first]
+        first, last = start[b], start[b] + count[b]
+        for n0 in range(first, last, 4):  # links n0..n3; past the last, the last link again
+            n1, n2, n3 = min(n0 + 1, last - 1), min(n0 + 2, last - 1), min(n0 + 3, last - 1)
+            k0, k1, k2, k3 = key[n0], key[n1], key[n2], key[n3]
+            p0 = p1 = p2 = p3 = first
+            for w in range(first, last):
+                kw = key[w]
+                p0 += (kw < k0) | ((kw == k0) & (w < n0))
+                p1 += (kw < k1) | ((kw == k1) & (w < n1))
+                p2 += (kw < k2) | ((kw == k2) & (w < n2))
+                p3 += (kw < k3) | ((kw == k3) & (w < n3))
+            order[p0], order[p1], order[p2], order[p3] = n0, n1, n2, n3
+        for k in range(first, last - 1):
+            following[order[k]] = order[k + 1]
+        if last > first:
+            following[order[last - 1]] = order[first]
     return following
 
 
