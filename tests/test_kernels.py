@@ -195,3 +195,16 @@ def test_square_threshold_compares_like_the_root():
         for square in squares:
             with np.errstate(invalid="ignore"):
                 assert (square >= threshold) == (np.sqrt(square) >= limit), (limit, square)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_next_by_bearing_is_the_stable_bearing_order_of_each_robot(seed):
+    """Robots of 0 to 9 links (four are placed at a time), with equal bearings and nan."""
+    rng = np.random.default_rng(seed)
+    count = np.tile(np.arange(10), 3)
+    start = np.cumsum(count) - count
+    bearing = rng.choice([0.0, 1.0, 2.5, np.nan, *rng.uniform(0, 2 * np.pi, 6)], count.sum())
+    following = next_by_bearing(bearing, start, count)
+    for s, n in zip(start, count, strict=True):
+        order = s + np.argsort(np.nan_to_num(bearing[s : s + n], nan=np.inf), kind="stable")
+        np.testing.assert_array_equal(following[order], np.roll(order, -1))
