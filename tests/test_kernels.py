@@ -25,6 +25,7 @@ from swarm_robot.rules.gabriel import gabriel_kernel
 from swarm_robot.rules.neighbourhood import (
     ID_SPAN,
     NO_KEY,
+    by_value,
     hop_key,
     next_by_bearing,
     segment_sum,
@@ -208,3 +209,12 @@ def test_next_by_bearing_is_the_stable_bearing_order_of_each_robot(seed):
     for s, n in zip(start, count, strict=True):
         order = s + np.argsort(np.nan_to_num(bearing[s : s + n], nan=np.inf), kind="stable")
         np.testing.assert_array_equal(following[order], np.roll(order, -1))
+
+
+def test_by_value_orders_a_permutation_by_bin():
+    rng = np.random.default_rng(0)
+    values = np.concatenate([rng.uniform(-4.0, 4.0, 500), [np.nan, -np.inf, np.inf, np.pi]])
+    order = by_value(values, -np.pi, np.pi)
+    np.testing.assert_array_equal(np.sort(order), np.arange(values.size))
+    ranked = np.clip(np.nan_to_num(values[order], nan=-np.inf), -np.pi, np.pi)
+    assert (np.diff(ranked) > -2 * np.pi / 128).all()

@@ -97,6 +97,34 @@ def segments(edge_robot: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarra
     return start, count
 
 
+_ORDER_BUCKETS = 128
+"""The bins of `by_value`."""
+
+
+@kernel
+def by_value(values: np.ndarray, low: float, high: float) -> np.ndarray:
+    """(n,) the indices of `values` by bin of [low, high] (a counting sort into _ORDER_BUCKETS
+    bins; nan and values below in the first bin, above in the last).
+
+    libm's cos and sin branch on the range of their argument; called on arguments in this
+    order, rather than at random, their branches predict well (the values are the same)."""
+    bucket = np.empty(values.shape[0], np.int64)
+    place = np.zeros(_ORDER_BUCKETS + 1, np.int64)
+    scale = _ORDER_BUCKETS / (high - low)
+    for i in range(values.shape[0]):
+        v = (values[i] - low) * scale
+        v = v if v > 0.0 else 0.0
+        bucket[i] = int(v if v < _ORDER_BUCKETS - 1 else _ORDER_BUCKETS - 1)
+        place[bucket[i] + 1] += 1
+    for k in range(1, _ORDER_BUCKETS + 1):
+        place[k] += place[k - 1]
+    order = np.empty(values.shape[0], np.int64)
+    for i in range(values.shape[0]):
+        order[place[bucket[i]]] = i
+        place[bucket[i]] += 1
+    return order
+
+
 @kernel
 def link_geometry(
     rel_pos: np.ndarray, rel_heading: np.ndarray
@@ -108,6 +136,7 @@ def link_geometry(
     for e in range(links):
         x[e], y[e] = rel_pos[e, 0], rel_pos[e, 1]
         distance[e] = math.sqrt(x[e] * x[e] + y[e] * y[e])
+    for e in by_value(rel_heading, -np.pi, np.pi):
         turn_cos[e], turn_sin[e] = math.cos(rel_heading[e]), math.sin(rel_heading[e])
     return x, y, distance, turn_cos, turn_sin
 
