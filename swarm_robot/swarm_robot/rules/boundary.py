@@ -112,15 +112,15 @@ def boundary_kernel(
     apart = square_threshold(radio_range)
     links = x.shape[0]
     turn, is_open = np.empty(links), np.empty(links, np.bool_)
-    next_bearing, next_x, next_y = bearing[following], x[following], y[following]
     full = 2 * np.pi
-    for e in range(links):  # selects, no branch, no gather
-        wrapped = next_bearing[e] - bearing[e]
+    for e in range(links):  # selects, no branch
+        after = following[e]
+        wrapped = bearing[after] - bearing[e]
         wrapped = wrapped - full if wrapped >= full else wrapped
         wrapped = wrapped + full if wrapped < 0 else wrapped
-        alone = following[e] == e
+        alone = after == e
         turn[e] = full if alone else wrapped
-        dx, dy = next_x[e] - x[e], next_y[e] - y[e]
+        dx, dy = x[after] - x[e], y[after] - y[e]
         is_open[e] = alone | (turn[e] > open_angle) | (dx * dx + dy * dy >= apart)
         closed_gap[e] = 0.0 if is_open[e] else turn[e]
     for b in range(robots):
