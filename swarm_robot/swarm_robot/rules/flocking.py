@@ -129,13 +129,14 @@ def flocking_kernel(
     adjacency = reach
     for e in range(links):  # the cosines, in a loop of their own
         adjacency[e] = bump(reach[e], h, angle[e])
+    for e in range(links):
+        magnitude = adjacency[e] * pull[e]
+        lattice_x[e] = magnitude * lattice_x[e]
+        lattice_y[e] = magnitude * lattice_y[e]
     force = np.empty((start.shape[0], 2))
     for r in range(start.shape[0]):
         first, n = start[r], count[r]
         for e in range(first, first + n):
-            magnitude = adjacency[e] * pull[e]
-            lattice_x[e] = magnitude * lattice_x[e]
-            lattice_y[e] = magnitude * lattice_y[e]
             heard_x, heard_y = heard_velocity[rows[e], 0], heard_velocity[rows[e], 1]
             theirs_x = turn_cos[e] * heard_x - turn_sin[e] * heard_y
             theirs_y = turn_sin[e] * heard_x + turn_cos[e] * heard_y
