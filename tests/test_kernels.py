@@ -214,7 +214,7 @@ def test_next_by_bearing_is_the_stable_bearing_order_of_each_robot(seed):
 def test_by_value_orders_a_permutation_by_bin():
     rng = np.random.default_rng(0)
     values = np.concatenate([rng.uniform(-4.0, 4.0, 500), [np.nan, -np.inf, np.inf, np.pi]])
-    order = by_value(values, -np.pi, np.pi)
-    np.testing.assert_array_equal(np.sort(order), np.arange(values.size))
+    order = by_value(values, 3, values.size - 3, -np.pi, np.pi)
+    np.testing.assert_array_equal(np.sort(order), np.arange(3, values.size))
     ranked = np.clip(np.nan_to_num(values[order], nan=-np.inf), -np.pi, np.pi)
     assert (np.diff(ranked) > -2 * np.pi / 128).all()

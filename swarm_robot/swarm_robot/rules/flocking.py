@@ -118,7 +118,6 @@ def flocking_kernel(
     links = x.shape[0]
     reach, angle, pull = np.empty(links), np.empty(links), np.empty(links)
     lattice_x, lattice_y = np.empty(links), np.empty(links)
-    match_x, match_y = np.empty(links), np.empty(links)
     for e in range(links):  # no branch and no call: the compiler vectorises it
         root = sigma_root(distance[e] / unit, eps)
         z = (root - 1.0) / eps
@@ -133,6 +132,7 @@ def flocking_kernel(
         magnitude = adjacency[e] * pull[e]
         lattice_x[e] = magnitude * lattice_x[e]
         lattice_y[e] = magnitude * lattice_y[e]
+    match_x, match_y = pull, angle  # their memory, free now: fewer large temporaries
     force = np.empty((start.shape[0], 2))
     for r in range(start.shape[0]):
         first, n = start[r], count[r]

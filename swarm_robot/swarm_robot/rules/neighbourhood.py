@@ -100,27 +100,30 @@ def segments(edge_robot: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarra
 _ORDER_BUCKETS = 128
 """The bins of `by_value`."""
 
+_ORDER_BLOCK = 1024
+"""Links ordered at a time by `link_geometry`: their results stay in the first-level cache."""
+
 
 @kernel
-def by_value(values: np.ndarray, low: float, high: float) -> np.ndarray:
-    """(n,) the indices of `values` by bin of [low, high] (a counting sort into _ORDER_BUCKETS
-    bins; nan and values below in the first bin, above in the last).
+def by_value(values: np.ndarray, first: int, n: int, low: float, high: float) -> np.ndarray:
+    """(n,) the indices first .. first + n - 1 of `values` by bin of [low, high] (a counting
+    sort into _ORDER_BUCKETS bins; nan and values below in the first bin, above in the last).
 
     libm's cos and sin branch on the range of their argument; called on arguments in this
     order, rather than at random, their branches predict well (the values are the same)."""
-    bucket = np.empty(values.shape[0], np.int64)
+    bucket = np.empty(n, np.int64)
     place = np.zeros(_ORDER_BUCKETS + 1, np.int64)
     scale = _ORDER_BUCKETS / (high - low)
-    for i in range(values.shape[0]):
-        v = (values[i] - low) * scale
+    for i in range(n):
+        v = (values[first + i] - low) * scale
         v = v if v > 0.0 else 0.0
         bucket[i] = int(v if v < _ORDER_BUCKETS - 1 else _ORDER_BUCKETS - 1)
         place[bucket[i] + 1] += 1
     for k in range(1, _ORDER_BUCKETS + 1):
         place[k] += place[k - 1]
-    order = np.empty(values.shape[0], np.int64)
-    for i in range(values.shape[0]):
-        order[place[bucket[i]]] = i
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[place[bucket[i]]] = first + i
         place[bucket[i]] += 1
     return order
 
@@ -136,8 +139,10 @@ def link_geometry(
     for e in range(links):
         x[e], y[e] = rel_pos[e, 0], rel_pos[e, 1]
         distance[e] = math.sqrt(x[e] * x[e] + y[e] * y[e])
-    for e in by_value(rel_heading, -np.pi, np.pi):
-        turn_cos[e], turn_sin[e] = math.cos(rel_heading[e]), math.sin(rel_heading[e])
+    for first in range(0, links, _ORDER_BLOCK):
+        n = min(_ORDER_BLOCK, links - first)
+        for e in by_value(rel_heading, first, n, -np.pi, np.pi):
+            turn_cos[e], turn_sin[e] = math.cos(rel_heading[e]), math.sin(rel_heading[e])
     return x, y, distance, turn_cos, turn_sin
 
 
