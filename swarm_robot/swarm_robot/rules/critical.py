@@ -63,23 +63,36 @@ def critical_kernel(
     has_critical = np.zeros(robots, np.bool_)
     leader_near = np.zeros(robots, np.bool_)
     force = np.zeros((robots, 2))
+    leaders = leader_hops.shape[1]
+    closes = np.empty(links, np.bool_)
     for b in range(robots):
         first, last = start[b], start[b] + count[b]
+        for e0 in range(first, last, 4):  # links e0..e3; past the last, the last link again
+            e1, e2, e3 = min(e0 + 1, last - 1), min(e0 + 2, last - 1), min(e0 + 3, last - 1)
+            x0, x1, x2, x3 = x[e0], x[e1], x[e2], x[e3]
+            y0, y1, y2, y3 = y[e0], y[e1], y[e2], y[e3]
+            c0 = c1 = c2 = c3 = False
+            k = first
+            while k < last and not (k >= first + 2 and c0 & c1 & c2 & c3):  # mostly 2 rounds
+                xk, yk = x[k], y[k]
+                c0 |= (k != e0) & ((xk - x0) * (xk - x0) + (yk - y0) * (yk - y0) < closing)
+                c1 |= (k != e1) & ((xk - x1) * (xk - x1) + (yk - y1) * (yk - y1) < closing)
+                c2 |= (k != e2) & ((xk - x2) * (xk - x2) + (yk - y2) * (yk - y2) < closing)
+                c3 |= (k != e3) & ((xk - x3) * (xk - x3) + (yk - y3) * (yk - y3) < closing)
+                k += 1
+            closes[e0], closes[e1], closes[e2], closes[e3] = c0, c1, c2, c3
+    for b in range(robots):
+        first, last = start[b], start[b] + count[b]
+        near, held = False, False
         for e in range(first, last):
+            row = rows[e]
             to_leader = False
-            for leader in range(leader_hops.shape[1]):
-                to_leader |= leader_hops[rows[e], leader] == 0
-            leader_near[b] |= to_leader
-            alone = True
-            if not to_leader:
-                for k in range(first, last):
-                    if k != e:
-                        dx, dy = x[k] - x[e], y[k] - y[e]
-                        if dx * dx + dy * dy < closing:
-                            alone = False
-                            break
+            for leader in range(leaders):
+                to_leader |= leader_hops[row, leader] == 0
+            near |= to_leader
+            alone = to_leader or not closes[e]
             critical[e] = alone
-            has_critical[b] |= alone
+            held |= alone
             d = distance[e]
             if alone and d > slack and d > 0.0:
                 tense[b] = True
@@ -87,6 +100,7 @@ def critical_kernel(
                 pull = min(pull, cap)
                 force[b, 0] += pull * x[e] / d
                 force[b, 1] += pull * y[e] / d
+        leader_near[b], has_critical[b] = near, held
     return critical, tense, has_critical, leader_near, force
 
 

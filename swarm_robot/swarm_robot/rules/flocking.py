@@ -28,18 +28,30 @@ from swarm_robot.rules.neighbourhood import Neighbourhood, kernel, segment_sum
 
 
 @kernel
-def sigma_norm(z: float, eps: float) -> float:
-    """||z||_s for a distance z in m."""
-    return (math.sqrt(1.0 + eps * z * z) - 1.0) / eps
+def sigma_root(z: float, eps: float) -> float:
+    """sqrt(1 + eps z^2): ||z||_s = (sigma_root - 1) / eps, n_ij = q_ij / sigma_root."""
+    return math.sqrt(1.0 + eps * z * z)
 
 
 @kernel
-def bump(z: float, h: float) -> float:
-    """rho_h(z)."""
+def sigma_norm(z: float, eps: float) -> float:
+    """||z||_s for a distance z in m."""
+    return (sigma_root(z, eps) - 1.0) / eps
+
+
+@kernel
+def bump_angle(z: float, h: float) -> float:
+    """The cosine's argument in rho_h(z) on [h, 1]: pi (z - h) / (1 - h)."""
+    return np.pi * (z - h) / (1.0 - h)
+
+
+@kernel
+def bump(z: float, h: float, angle: float) -> float:
+    """rho_h(z), given angle = bump_angle(z, h)."""
     if z < h:
         return 1.0
     if z <= 1.0:
-        return 0.5 * (1.0 + math.cos(np.pi * (z - h) / (1.0 - h)))
+        return 0.5 * (1.0 + math.cos(angle))
     return 0.0
 
 
@@ -104,28 +116,32 @@ def flocking_kernel(
     r_a = sigma_norm(radio_range / unit, eps)
     d_a = sigma_norm(lattice_distance / unit, eps)
     links = x.shape[0]
-    z, pull = np.empty(links), np.empty(links)
+    reach, angle, pull = np.empty(links), np.empty(links), np.empty(links)
     lattice_x, lattice_y = np.empty(links), np.empty(links)
-    match_x, match_y = np.empty(links), np.empty(links)
     for e in range(links):  # no branch and no call: the compiler vectorises it
-        z[e] = sigma_norm(distance[e] / unit, eps)
-        pull[e] = action(z[e] - d_a, a, b)
-        scaled = distance[e] / unit
-        scale = math.sqrt(1.0 + eps * (scaled * scaled))
-        lattice_x[e], lattice_y[e] = x[e] / unit / scale, y[e] / unit / scale
+        root = sigma_root(distance[e] / unit, eps)
+        z = (root - 1.0) / eps
+        pull[e] = action(z - d_a, a, b)
+        reach[e] = z / r_a
+        angle[e] = bump_angle(reach[e], h)
+        lattice_x[e], lattice_y[e] = x[e] / unit / root, y[e] / unit / root
+    adjacency = reach
+    for e in range(links):  # the cosines, in a loop of their own
+        adjacency[e] = bump(reach[e], h, angle[e])
+    for e in range(links):
+        magnitude = adjacency[e] * pull[e]
+        lattice_x[e] = magnitude * lattice_x[e]
+        lattice_y[e] = magnitude * lattice_y[e]
+    match_x, match_y = pull, angle  # their memory, free now: fewer large temporaries
     force = np.empty((start.shape[0], 2))
     for r in range(start.shape[0]):
         first, n = start[r], count[r]
         for e in range(first, first + n):
-            adjacency = bump(z[e] / r_a, h)
-            magnitude = adjacency * pull[e]
-            lattice_x[e] = magnitude * lattice_x[e]
-            lattice_y[e] = magnitude * lattice_y[e]
             heard_x, heard_y = heard_velocity[rows[e], 0], heard_velocity[rows[e], 1]
             theirs_x = turn_cos[e] * heard_x - turn_sin[e] * heard_y
             theirs_y = turn_sin[e] * heard_x + turn_cos[e] * heard_y
-            match_x[e] = adjacency * (theirs_x - velocity[r, 0])
-            match_y[e] = adjacency * (theirs_y - velocity[r, 1])
+            match_x[e] = adjacency[e] * (theirs_x - velocity[r, 0])
+            match_y[e] = adjacency[e] * (theirs_y - velocity[r, 1])
         neighbours = max(n, 1)
         force[r, 0] = weight_lattice * segment_sum(lattice_x, first, n) + weight_consensus * (
             segment_sum(match_x, first, n) / neighbours

@@ -84,13 +84,48 @@ def unit_component(component: float, distance: float) -> float:
 @kernel
 def segments(edge_robot: np.ndarray, robots: int) -> tuple[np.ndarray, np.ndarray]:
     """((B,) first link, (B,) number of links) of each robot, from ascending `edge_robot`."""
-    count = np.zeros(robots, np.int64)
+    start = np.empty(robots, np.int64)
+    robot = 0
     for e in range(edge_robot.shape[0]):
-        count[edge_robot[e]] += 1
-    start = np.zeros(robots, np.int64)
-    for b in range(1, robots):
-        start[b] = start[b - 1] + count[b - 1]
+        while robot <= edge_robot[e]:  # robots up to e's own start at e
+            start[robot] = e
+            robot += 1
+    start[robot:] = edge_robot.shape[0]
+    count = np.empty(robots, np.int64)
+    count[:-1] = start[1:] - start[:-1]
+    count[-1:] = edge_robot.shape[0] - start[-1:]
     return start, count
+
+
+_ORDER_BUCKETS = 128
+"""The bins of `by_value`."""
+
+_ORDER_BLOCK = 1024
+"""Links ordered at a time by `link_geometry`: their results stay in the first-level cache."""
+
+
+@kernel
+def by_value(values: np.ndarray, first: int, n: int, low: float, high: float) -> np.ndarray:
+    """(n,) the indices first .. first + n - 1 of `values` by bin of [low, high] (a counting
+    sort into _ORDER_BUCKETS bins; nan and values below in the first bin, above in the last).
+
+    libm's cos and sin branch on the range of their argument; called on arguments in this
+    order, rather than at random, their branches predict well (the values are the same)."""
+    bucket = np.empty(n, np.int64)
+    place = np.zeros(_ORDER_BUCKETS + 1, np.int64)
+    scale = _ORDER_BUCKETS / (high - low)
+    for i in range(n):
+        v = (values[first + i] - low) * scale
+        v = v if v > 0.0 else 0.0
+        bucket[i] = int(v if v < _ORDER_BUCKETS - 1 else _ORDER_BUCKETS - 1)
+        place[bucket[i] + 1] += 1
+    for k in range(1, _ORDER_BUCKETS + 1):
+        place[k] += place[k - 1]
+    order = np.empty(n, np.int64)
+    for i in range(n):
+        order[place[bucket[i]]] = first + i
+        place[bucket[i]] += 1
+    return order
 
 
 @kernel
@@ -104,7 +139,10 @@ def link_geometry(
     for e in range(links):
         x[e], y[e] = rel_pos[e, 0], rel_pos[e, 1]
         distance[e] = math.sqrt(x[e] * x[e] + y[e] * y[e])
-        turn_cos[e], turn_sin[e] = math.cos(rel_heading[e]), math.sin(rel_heading[e])
+    for first in range(0, links, _ORDER_BLOCK):
+        n = min(_ORDER_BLOCK, links - first)
+        for e in by_value(rel_heading, first, n, -np.pi, np.pi):
+            turn_cos[e], turn_sin[e] = math.cos(rel_heading[e]), math.sin(rel_heading[e])
     return x, y, distance, turn_cos, turn_sin
 
 
@@ -120,33 +158,47 @@ def full_turn(angle: np.ndarray) -> np.ndarray:
 def next_by_bearing(bearing: np.ndarray, start: np.ndarray, count: np.ndarray) -> np.ndarray:
     """(E,) for each link, the robot's next link counter-clockwise (itself if alone).
 
-    Each robot's links are insertion-sorted by bearing, nan last; a stable sort, so equal
-    bearings keep the order of their links.
+    Each robot's links are ordered by bearing, nan last, equal bearings in the order of their
+    links (a stable sort): a link's place is the number of links before it in that order,
+    counted without a branch for four links at a time (as gabriel_kernel does).
     """
-    following = np.empty(bearing.shape[0], np.int64)
-    order = np.empty(bearing.shape[0], np.int64)
-    key = np.empty(bearing.shape[0])
+    links = bearing.shape[0]
+    key = np.empty(links)
+    for e in range(links):
+        key[e] = np.inf if math.isnan(bearing[e]) else bearing[e]
+    following = np.empty(links, np.int64)
+    order = np.empty(links, np.int64)
     for b in range(start.shape[0]):
-        first, n = start[b], count[b]
-        for link in range(first, first + n):
-            angle = np.inf if math.isnan(bearing[link]) else bearing[link]
-            j = link
-            while j > first and angle < key[j - 1]:
-                key[j], order[j] = key[j - 1], order[j - 1]
-                j -= 1
-            key[j], order[j] = angle, link
-        for k in range(n - 1):
-            following[order[first + k]] = order[first + k + 1]
-        if n:
-            following[order[first + n - 1]] = order[first]
+        first, last = start[b], start[b] + count[b]
+        for n0 in range(first, last, 4):  # links n0..n3; past the last, the last link again
+            n1, n2, n3 = min(n0 + 1, last - 1), min(n0 + 2, last - 1), min(n0 + 3, last - 1)
+            k0, k1, k2, k3 = key[n0], key[n1], key[n2], key[n3]
+            p0 = p1 = p2 = p3 = first
+            for w in range(first, last):
+                kw = key[w]
+                p0 += (kw < k0) | ((kw == k0) & (w < n0))
+                p1 += (kw < k1) | ((kw == k1) & (w < n1))
+                p2 += (kw < k2) | ((kw == k2) & (w < n2))
+                p3 += (kw < k3) | ((kw == k3) & (w < n3))
+            order[p0], order[p1], order[p2], order[p3] = n0, n1, n2, n3
+        for k in range(first, last - 1):
+            following[order[k]] = order[k + 1]
+        if last > first:
+            following[order[last - 1]] = order[first]
     return following
 
 
+ID_SPAN = 1 << 32
+"""Neighbour ids are in [0, ID_SPAN): see `hop_key`."""
+NO_KEY = int(np.iinfo(np.int64).max)
+"""Above every `hop_key`: the key of no choice yet."""
+
+
 @kernel
-def precedes(key: int, neighbour: int, best_key: int, best_neighbour: int) -> bool:
-    """(key, neighbour id) is lexicographically below the best so far (best_neighbour -1:
-    none yet). The tie-break of every minimum-hop choice: the smaller neighbour id."""
-    return best_neighbour < 0 or key < best_key or (key == best_key and neighbour < best_neighbour)
+def hop_key(hops: int, neighbour: int) -> int:
+    """hops * ID_SPAN + neighbour: keys order as (hops, neighbour id) pairs, so the lowest key
+    is the minimum-hop choice with the tie-break of every such choice, the smaller id."""
+    return hops * ID_SPAN + neighbour
 
 
 @dataclass
