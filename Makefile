@@ -57,10 +57,11 @@ $(BUILD_STAMP): $(FIX_STAMP) $(PACKAGE_FILES) env.sh
 	$(ENV) && colcon build $(COLCON_ARGS)
 	touch $@
 
-# numba's cache of the controller's kernels (the __pycache__ folders of swarm_robot): compiled
-# here once, so that no process (swarm-sim, a robots node) compiles at its start; built anew
-# after any change to the package (numba misses changes of a kernel's callees).
-$(WARM_STAMP): $(BUILD_STAMP) $(shell find swarm_robot/swarm_robot -name '*.py') tools/warm_kernels.py
+# numba's cache of the controller's and the world's kernels (the __pycache__ folders of
+# swarm_robot and swarm_world): compiled here once, so that no process (swarm-sim, a robots
+# or world node) compiles at its start; built anew after any change to either package (numba
+# misses changes of a kernel's callees).
+$(WARM_STAMP): $(BUILD_STAMP) $(shell find swarm_robot/swarm_robot swarm_world/swarm_world -name '*.py') tools/warm_kernels.py
 	$(ENV) && python tools/warm_kernels.py --fresh
 	touch $@
 

@@ -114,6 +114,9 @@ from swarm_robot.rules import boundary, critical, demand, density, flocking, gab
 from swarm_robot import local_view, wire
 from swarm_robot.rules import leader, neighbourhood, smoothing, tension, thickness
 from swarm_robot.params import ControllerParams
+from swarm_world import failures, world
+from swarm_world.motion import kinematics, physics
+from swarm_world.sensing import medium, radio
 from swarm_world.sensing.medium import distinct_heard, select
 
 scenario, params = load_trial(None, strategy="all", robots=20, leaders=2, seed=1)
@@ -135,7 +138,8 @@ wire.robot_commands_from_raw(command, 2)
 for v in (view, batch, single):
     controller.step(v, ControllerParams.preset("stretch"))
 modules = (boundary, cdr, controller, critical, demand, density, flocking, gabriel, leader,
-           local_view, neighbourhood, smoothing, tension, thickness)
+           local_view, neighbourhood, smoothing, tension, thickness,
+           failures, world, kinematics, physics, medium, radio)
 kernels = [k for m in modules for k in vars(m).values() if isinstance(k, CPUDispatcher)]
 print(len(kernels), sum(sum(k.stats.cache_hits.values()) for k in kernels),
       sum(sum(k.stats.cache_misses.values()) for k in kernels))
@@ -143,8 +147,9 @@ print(len(kernels), sum(sum(k.stats.cache_hits.values()) for k in kernels),
 
 
 def test_a_fresh_process_loads_every_kernel_from_the_cache_for_engine_and_wire_views():
-    """After tools/warm_kernels.py (make setup) a new process compiles nothing, whether its
-    views come from the engine, a LocalViewBatch or a single robot's LocalView message."""
+    """After tools/warm_kernels.py (make setup) a new process compiles nothing, neither the
+    world's kernels nor the rules', whether its views come from the engine, a LocalViewBatch
+    or a single robot's LocalView message."""
     subprocess.run([sys.executable, "tools/warm_kernels.py"], cwd=REPO, check=True, timeout=600)
     probe = subprocess.run(
         [sys.executable, "-c", CACHE_PROBE], capture_output=True, text=True, timeout=600
