@@ -17,12 +17,14 @@ import pytest
 import rclpy
 from processes import ros_env, start, stop, wait_for_line
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 
 from swarm_eval.config import load_trial
 from swarm_eval.experiments.engine import Trial
 from swarm_msgs.msg import CommandBatch, GroundTruth, LocalViewBatch
 from swarm_robot import controller, topics, wire
 from swarm_robot.local_view import Broadcast
+from swarm_robot.ros_params import spinning
 from swarm_world.sensing.medium import distinct_heard, select
 
 pytestmark = pytest.mark.timeout(300)
@@ -473,3 +475,32 @@ def test_bad_configuration_exits_2_naming_the_key(tmp_path, config, needle):
     )
     assert done.returncode == 2, done.stderr
     assert needle in done.stderr
+
+
+def interrupted_kernel() -> None:
+    """What a compiled kernel raises when Ctrl-C lands in the Python it calls back into."""
+    try:
+        raise KeyboardInterrupt
+    except KeyboardInterrupt as interrupt:
+        raise SystemError("CPUDispatcher returned a result with an exception set") from interrupt
+
+
+@pytest.mark.parametrize("interrupted", [True, False])
+def test_ctrl_c_inside_a_kernel_ends_a_node_quietly_and_other_errors_still_show(
+    ros_domain_id, interrupted
+):
+    rclpy.init(domain_id=ros_domain_id)
+    node = Node("interrupted_kernel")
+
+    def body() -> None:
+        with spinning(node):
+            if interrupted:
+                interrupted_kernel()
+            raise SystemError("a real error")
+
+    if interrupted:
+        body()
+    else:
+        with pytest.raises(SystemError, match="a real error"):
+            body()
+    assert not rclpy.ok()

@@ -160,8 +160,9 @@ def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executo
     Ctrl-C and SIGTERM (KeyboardInterrupt, ExternalShutdownException) end the block quietly;
     so does the RuntimeError that rclpy's EventsExecutor raises instead when the
     KeyboardInterrupt hits one of its callbacks (rclpy's signal handler has shut the context
-    down by then). However it ends, the executor and the nodes are destroyed and rclpy is
-    shut down."""
+    down by then), and the SystemError a compiled kernel raises when the KeyboardInterrupt
+    hits the Python it calls back into (numba unpickles a constant when it returns an array).
+    However it ends, the executor and the nodes are destroyed and rclpy is shut down."""
     executor = executor or SingleThreadedExecutor()
     for node in nodes:
         executor.add_node(node)
@@ -171,6 +172,9 @@ def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executo
         pass
     except RuntimeError:
         if rclpy.ok():
+            raise
+    except SystemError as error:
+        if not isinstance(error.__cause__, KeyboardInterrupt):
             raise
     finally:
         executor.shutdown()
