@@ -20,6 +20,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from swarm_eval.config import load_trial
+from swarm_eval.experiments import sim
 from swarm_eval.experiments.engine import Trial
 from swarm_msgs.msg import CommandBatch, GroundTruth, LocalViewBatch
 from swarm_robot import controller, topics, wire
@@ -504,3 +505,12 @@ def test_ctrl_c_inside_a_kernel_ends_a_node_quietly_and_other_errors_still_show(
         with pytest.raises(SystemError, match="a real error"):
             body()
     assert not rclpy.ok()
+
+
+def test_ctrl_c_inside_a_kernel_stops_swarm_sim_with_130(monkeypatch, capsys):
+    def run(self, on_tick=None):  # noqa: ANN001, ANN202, ARG001 (Trial.run's signature)
+        interrupted_kernel()
+
+    monkeypatch.setattr(Trial, "run", run)
+    assert sim.main(["--robots", "10", "--leaders", "2"]) == 130
+    assert "interrupted in trial 1 of 1" in capsys.readouterr().err

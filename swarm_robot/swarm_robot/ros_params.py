@@ -154,15 +154,22 @@ def start_node(prog: str, argv: list[str] | None, make: Callable[[], N]) -> N | 
         return None
 
 
+def interrupted(error: BaseException) -> bool:
+    """Whether `error` is Ctrl-C or SIGTERM: a KeyboardInterrupt, or the SystemError a compiled
+    kernel raises when the KeyboardInterrupt hits the Python it calls back into (numba
+    unpickles a constant for every array a cached kernel returns)."""
+    cause = error.__cause__ if isinstance(error, SystemError) else error
+    return isinstance(cause, KeyboardInterrupt)
+
+
 @contextmanager
 def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executor]:
     """An executor of `nodes` (a SingleThreadedExecutor unless given) for the with-block.
     Ctrl-C and SIGTERM (KeyboardInterrupt, ExternalShutdownException) end the block quietly;
     so does the RuntimeError that rclpy's EventsExecutor raises instead when the
     KeyboardInterrupt hits one of its callbacks (rclpy's signal handler has shut the context
-    down by then), and the SystemError a compiled kernel raises when the KeyboardInterrupt
-    hits the Python it calls back into (numba unpickles a constant when it returns an array).
-    However it ends, the executor and the nodes are destroyed and rclpy is shut down."""
+    down by then), and a Ctrl-C inside a compiled kernel (`interrupted`). However it ends,
+    the executor and the nodes are destroyed and rclpy is shut down."""
     executor = executor or SingleThreadedExecutor()
     for node in nodes:
         executor.add_node(node)
@@ -174,7 +181,7 @@ def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executo
         if rclpy.ok():
             raise
     except SystemError as error:
-        if not isinstance(error.__cause__, KeyboardInterrupt):
+        if not interrupted(error):
             raise
     finally:
         executor.shutdown()

@@ -16,6 +16,7 @@ from dataclasses import asdict
 
 from swarm_eval.config import ArgumentParser, add_trial_arguments, load_trial, trial_overrides
 from swarm_eval.experiments.engine import Trial
+from swarm_robot.ros_params import interrupted
 from swarm_robot.schema import INT64, ConfigError
 
 PROGRESS_PERIOD = 10.0  # s of wall time between progress lines
@@ -75,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(args.trials):
             trial = Trial(scenario.replace(seed=scenario.seed + k), params)
             print(json.dumps(asdict(trial.run(on_tick=Progress(k, args.trials)))), flush=True)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, SystemError) as error:
+        if not interrupted(error):
+            raise
         print(f"swarm-sim: interrupted in trial {k + 1} of {args.trials}", file=sys.stderr)
         return 130
     return 0
