@@ -171,7 +171,6 @@ class World:
         self._warned: set[tuple[int, str]] = set()
         self._leader_start: FloatArray | None = None
         self._leader_cache: tuple[int, FloatArray | None, FloatArray] = (-1, None, np.zeros(0))
-        self._capped_trajectory: tuple[bytes | None, FloatArray] = (None, np.zeros(0))
         self.true_links: tuple[IntArray, IntArray] = (np.zeros(0, np.int64),) * 2
         self.neighbours = NeighbourTable(s.neighbour_timeout)
         self._read_physics()
@@ -210,8 +209,7 @@ class World:
         return velocity
 
     def _trajectory_velocity(self) -> FloatArray:
-        """The trajectory's velocity, non-finite components zeroed, capped at leader_speed
-        (shared by the ticks until the trajectory's velocity changes; never modified)."""
+        """The trajectory's velocity, non-finite components zeroed, capped at leader_speed."""
         assert self._leader_start is not None
         s = self.scenario
         k = self.tick - s.warmup_ticks
@@ -221,12 +219,8 @@ class World:
             ),
             dtype=np.float64,
         )
-        key = v.tobytes()
-        if key != self._capped_trajectory[0]:
-            v = np.where(np.isfinite(v), v, 0.0)
-            capped = _capped(v, np.hypot(v[:, 0], v[:, 1]), s.leader_speed)[0]
-            self._capped_trajectory = (key, capped)
-        return self._capped_trajectory[1]
+        v = np.where(np.isfinite(v), v, 0.0)
+        return _capped(v, np.hypot(v[:, 0], v[:, 1]), s.leader_speed)[0]
 
     def sense(self) -> Sensing:
         """Local perception of every live robot (also stores ``true_links``)."""
