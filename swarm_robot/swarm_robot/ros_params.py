@@ -154,22 +154,27 @@ def start_node(prog: str, argv: list[str] | None, make: Callable[[], N]) -> N | 
         return None
 
 
-def interrupted(error: BaseException) -> bool:
-    """Whether `error` is Ctrl-C or SIGTERM: a KeyboardInterrupt, or the SystemError a compiled
-    kernel raises when the KeyboardInterrupt hits the Python it calls back into (numba
-    unpickles a constant for every array a cached kernel returns)."""
-    cause = error.__cause__ if isinstance(error, SystemError) else error
-    return isinstance(cause, KeyboardInterrupt)
+def interrupted(error: BaseException | None) -> bool:
+    """Whether `error` comes of Ctrl-C or SIGTERM: a KeyboardInterrupt, or an error it caused
+    or was raised while it was handled, such as the SystemError a compiled kernel raises when
+    the KeyboardInterrupt hits the Python it calls back into (numba unpickles a constant for
+    every array a cached kernel returns)."""
+    while error is not None:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        error = error.__cause__ or error.__context__
+    return False
 
 
 @contextmanager
 def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executor]:
     """An executor of `nodes` (a SingleThreadedExecutor unless given) for the with-block.
     Ctrl-C and SIGTERM (KeyboardInterrupt, ExternalShutdownException) end the block quietly;
-    so does the RuntimeError that rclpy's EventsExecutor raises instead when the
-    KeyboardInterrupt hits one of its callbacks (rclpy's signal handler has shut the context
-    down by then), and a Ctrl-C inside a compiled kernel (`interrupted`). However it ends,
-    the executor and the nodes are destroyed and rclpy is shut down."""
+    so do the RuntimeError that rclpy's EventsExecutor raises instead when the
+    KeyboardInterrupt hits one of its callbacks and the SystemError of a Ctrl-C inside a
+    compiled kernel: errors raised once rclpy's signal handler has shut the context down, or
+    `interrupted`. However it ends, the executor and the nodes are destroyed and rclpy is shut
+    down."""
     executor = executor or SingleThreadedExecutor()
     for node in nodes:
         executor.add_node(node)
@@ -177,11 +182,8 @@ def spinning(*nodes: Node, executor: Executor | None = None) -> Iterator[Executo
         yield executor
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:
-        if rclpy.ok():
-            raise
-    except SystemError as error:
-        if not interrupted(error):
+    except (RuntimeError, SystemError) as error:
+        if rclpy.ok() and not interrupted(error):
             raise
     finally:
         executor.shutdown()
