@@ -116,6 +116,26 @@ def test_a_malformed_message_spoils_only_itself(views):
         cdr.peek(wire.LocalViewMsg, good[0][:12], ("tick",))
 
 
+def test_one_message_is_read_and_written_as_in_a_batch_of_one(views):
+    """decode_one and encode_one (the batch topics' path, straight from and into the bytes)
+    give the bytes and fields of decode and encode, which rclpy reads back, and decode_one
+    refuses what decode refuses."""
+    for msg in views:
+        raw = serialize_message(msg)
+        one, batch = cdr.decode_one(wire.LocalViewMsg, raw), cdr.decode(wire.LocalViewMsg, [raw])
+        assert one.keys() == batch.fields.keys()
+        for path, values in batch.fields.items():
+            assert one[path].shape == values.shape and one[path].dtype == values.dtype, path
+            np.testing.assert_array_equal(one[path], values, err_msg=path)
+        flat = {p: v.reshape(-1) if v.ndim > 1 else v for p, v in one.items()}
+        again = cdr.encode_one(wire.LocalViewMsg, flat)
+        assert [again] == cdr.encode(wire.LocalViewMsg, 1, batch.fields, batch.lengths)
+        assert deserialize_message(again, wire.LocalViewMsg) == msg
+    good = serialize_message(views[4])
+    for bad in (good[:9], b"", b"\x00\x00\x00\x00" + good[4:], good[:-40]):
+        assert cdr.decode_one(wire.LocalViewMsg, bad) is None
+
+
 def test_per_robot_views_and_commands_carry_the_decision_bit_for_bit():
     """Robots 0, 2, 4, ... of a realistic swarm, through their serialized views, decide as
     they do in the whole batch, and their serialized commands carry exactly that."""

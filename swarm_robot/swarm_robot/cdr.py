@@ -7,9 +7,11 @@ the rules' share. This module reads and writes the bytes that rclpy hands over w
 (encapsulation header 00 01 00 00), each primitive aligned to its size (at most 8) from the
 end of the header, a sequence or string as a uint32 count followed by its elements. It walks
 a message type's fields once for a whole batch and moves every field's bytes in one numba
-call, so its cost per message is a few microseconds. Sequences of messages of fixed fields of
-one type (geometry_msgs/Point) are sequences of their values; a message made of one sequence
-of messages (a MarkerArray) is written item by item (`encode_sequence`).
+call, so its cost per message is a few microseconds; one message alone (a batch topic's,
+hundreds of kB) is read from and written into its bytes directly, one numpy copy per field
+(`decode_one`, `encode_one`). Sequences of messages of fixed fields of one type
+(geometry_msgs/Point) are sequences of their values; a message made of one sequence of
+messages (a MarkerArray) is written item by item (`encode_sequence`).
 tests/test_cdr.py checks it against rclpy's own serialization.
 """
 
@@ -300,6 +302,27 @@ def decode(msg_type: type, raws: list[bytes]) -> Decoded:
     return Decoded(fields, lengths, ok)
 
 
+def decode_one(msg_type: type, raw: bytes) -> dict[str, np.ndarray] | None:
+    """The fields of one serialized message, as `decode` gives those of [raw] (M = 1), each
+    copied once straight from `raw`; None if it is truncated or not little-endian CDR (a
+    batch message of hundreds of kB: no join, no byte loop)."""
+    if raw[: len(HEADER)] != HEADER:
+        return None
+    buf = np.frombuffer(raw, np.uint8)
+    kind, size, count = _table(msg_type)
+    room = np.array([len(raw) - len(HEADER)])
+    at, n, ok = _walk(buf, np.array([len(HEADER)]), room, kind, size, count)
+    if not ok[0]:
+        return None
+    fields = {}
+    for leaf, offset, values in zip(leaves(msg_type), at[0].tolist(), n[0].tolist(), strict=True):
+        start = len(HEADER) + offset
+        run = buf[start : start + values * leaf.count * (leaf.dtype or buf.dtype).itemsize]
+        field = run.view(leaf.dtype or np.uint8).copy()
+        fields[leaf.path] = field if leaf.sequence or leaf.count == 1 else field.reshape(1, -1)
+    return fields
+
+
 def encode(msg_type: type, m: int, fields: dict[str, object], lengths: dict) -> list[bytes]:
     """M serialized messages of `msg_type`: a fixed field from fields[path], (M,) or
     (M, count), or a scalar for all; a sequence from its values concatenated over the
@@ -363,6 +386,12 @@ def _encoded(
     base = starts + len(HEADER) if origin is None else starts - origin
     at, _ = _layout(buf, base, kind, size, count, n, origin or 0, True)
     nbytes = n * size * np.where(kind == SEQUENCE, count, 1)
+    if m == 1:  # straight into place: one numpy copy per field
+        for j, value in values.items():
+            first = int(base[0] + at[0, j])
+            run = buf[first : first + int(nbytes[0, j])]
+            run.view(found[j].dtype or np.uint8)[:] = value.reshape(-1)
+        return buf, starts, sizes
     start = _chunks(nbytes)
     stop = (start[:-1] + nbytes.sum(axis=0)).tolist()
     data, start = np.zeros(start[-1], np.uint8), start.tolist()

@@ -117,10 +117,10 @@ def _broadcast_rows(f: dict[str, np.ndarray], prefix: str, rows: int, leaders: i
 
 def _decoded(msg_type: type, raw: bytes) -> dict[str, np.ndarray]:
     """The fields of one serialized message; WireError if it is not one."""
-    d = cdr.decode(msg_type, [raw])
-    if not d.ok[0]:
+    fields = cdr.decode_one(msg_type, raw)
+    if fields is None:
         raise WireError("truncated or not CDR")
-    return d.fields
+    return fields
 
 
 def _sized(f: dict[str, np.ndarray], expected: dict[str, int]) -> None:
