@@ -3,14 +3,15 @@
     python bench/bench_launch.py --robots 400 --processes 2 --max-time 30
     python bench/bench_launch.py --sizes 20,100,400 --mode per_robot --max-time 10
 
-Runs swarm-launch (once per size), samples the resident memory of it and all its child
-processes every 0.5 s, and prints one JSON row per run: simulated seconds per wall second
-(lockstep runs as fast as it can; --realtime ticks at 60 Hz of wall time), the views and
-commands carried per wall second (one per robot and tick each in per_robot mode, one per
-process in batch mode), the peak total RSS, the load average before the run, and how many
-answers the world counted as lost (a lockstep tick whose answers did not arrive within
-step_timeout) or late (real time: not there by the end of their tick). Run with env.sh
-sourced.
+Runs swarm-launch (once per size), samples the resident memory and CPU time of it and all
+its child processes every 0.2 s, and prints one JSON row per run: simulated seconds per wall
+second (lockstep runs as fast as it can; --realtime ticks at 60 Hz of wall time), the views
+and commands carried per wall second (one per robot and tick each in per_robot mode, one per
+process in batch mode), each process's CPU ms per tick while the world ticked (which, unlike
+the real-time factor, holds when other work shares the cores), the peak total RSS, the load
+average before the run, and how many answers the world counted as lost (a lockstep tick
+whose answers did not arrive within step_timeout) or late (real time: not there by the end
+of their tick). Run with env.sh sourced.
 """
 
 from __future__ import annotations
@@ -28,15 +29,46 @@ from pathlib import Path
 import psutil
 
 
-def total_rss(root: psutil.Process) -> int:
-    """Bytes resident in `root` and all its descendants."""
-    total = 0
+def sample(root: psutil.Process) -> tuple[int, dict[int, tuple[str, float]]]:
+    """(bytes resident in `root` and all its descendants, each one's name (its executable,
+    or a robots process's node name) and CPU seconds so far, by pid)."""
+    total, cpu = 0, {}
     for proc in [root, *root.children(recursive=True)]:
         try:
-            total += proc.memory_info().rss
+            with proc.oneshot():
+                total += proc.memory_info().rss
+                times = proc.cpu_times()
+                argv = proc.cmdline()
         except psutil.NoSuchProcess:
-            pass
-    return total
+            continue
+        node = [a.split(":=")[1] for a in argv if a.startswith("__node:=")]
+        name = node[0] if node else Path(argv[1] if len(argv) > 1 else argv[0]).name
+        cpu[proc.pid] = (name, times.user + times.system)
+    return total, cpu
+
+
+def cpu_per_tick(
+    samples: list[tuple[float, dict[int, tuple[str, float]]]], started: float, steps: int
+) -> dict[str, float]:
+    """CPU ms per tick of each process while the world ticked: its last sampled CPU time less
+    that of the last sample before `started` (wall s, the world's "running" log line)."""
+    before: dict[int, float] = {}
+    last: dict[int, tuple[str, float]] = {}
+    for when, cpu in samples:
+        for pid, (name, seconds) in cpu.items():
+            if when < started:
+                before[pid] = seconds
+            last[pid] = (name, seconds)
+    return {
+        name: round(1e3 * (seconds - before.get(pid, 0.0)) / max(steps, 1), 2)
+        for pid, (name, seconds) in last.items()
+    }
+
+
+def running_since(world_log: str) -> float:
+    """Wall time (s since the epoch) of the world's "running" line, or inf."""
+    found = re.search(r"\[(\d+\.\d+)\] \[world\]: all robots hosted; running", world_log)
+    return float(found[1]) if found else float("inf")
 
 
 def run(args: argparse.Namespace, robots: int) -> dict:
@@ -64,10 +96,12 @@ def run(args: argparse.Namespace, robots: int) -> dict:
     load = os.getloadavg()[0]
     started = time.monotonic()
     launcher = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    root, peak = psutil.Process(launcher.pid), 0
+    root, peak, samples = psutil.Process(launcher.pid), 0, []
     while launcher.poll() is None:
-        peak = max(peak, total_rss(root))
-        time.sleep(0.5)
+        rss, cpu = sample(root)
+        peak = max(peak, rss)
+        samples.append((time.time(), cpu))
+        time.sleep(0.2)
     wall = time.monotonic() - started
     out = launcher.stdout.read().strip().splitlines()
     if launcher.returncode != 0 or not out:
@@ -95,6 +129,7 @@ def run(args: argparse.Namespace, robots: int) -> dict:
         "answers_lost": int(lost[-1]) if lost else None,
         "answers_late": int(late[-1]) if late else None,
         "load_before": round(load, 2),
+        "cpu_ms_per_tick": cpu_per_tick(samples, running_since(world), result["steps"]),
         "disconnected": result["disconnected"],
         "logs": log_dir,
     }
