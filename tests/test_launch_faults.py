@@ -14,6 +14,7 @@ from pathlib import Path
 
 import psutil
 import pytest
+from builtin_interfaces.msg import Time
 from processes import ros_env, start, stop, wait_for_line
 from test_bag import module_domain
 from test_system import headless
@@ -259,3 +260,34 @@ def test_help_documents_the_exit_codes():
     for code in ("0 the run completed", "3 it completed (result written) but a process died"):
         assert code in text
     assert "130 / 143 stopped by Ctrl-C / SIGTERM" in text
+
+
+def test_progress_follows_the_newest_clock_and_the_failures(rclpy_context, ros_domain_id):
+    """The launcher's progress line reads the simulated time of the world's newest /clock and
+    counts the failed robots, however many clocks arrived since its last look."""
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+
+    from swarm_msgs.msg import FailureEvent
+    from swarm_robot import topics
+
+    monitor = launch.Monitor(ros_domain_id, robots=10)
+    world = Node("fake_world", context=rclpy_context)
+    try:
+        clock = world.create_publisher(Clock, "/clock", topics.reliable(10))
+        failures = world.create_publisher(FailureEvent, topics.FAILURES, topics.latched())
+        deadline = time.monotonic() + 20
+        while (clock.get_subscription_count() == 0 or failures.get_subscription_count() == 0) and (
+            time.monotonic() < deadline
+        ):
+            monitor.spin(0.05)
+        for tick in range(1, 301):
+            clock.publish(Clock(clock=Time(sec=tick // 60, nanosec=tick % 60 * 16_666_667)))
+        failures.publish(FailureEvent(tick=300, reason="random", ids=[4, 7, 9]))
+        while (monitor.sim < 5.0 or monitor.alive == 10) and time.monotonic() < deadline:
+            monitor.spin(0.05)
+        assert monitor.sim == 5.0
+        assert monitor.alive == 7
+    finally:
+        world.destroy_node()
+        monitor.close()

@@ -351,12 +351,15 @@ class Monitor:
             FailureEvent, topics.FAILURES, self.on_failure, topics.latched()
         )
         self.last, self.last_sim = time.monotonic(), 0.0
+        self.taken = 0
 
     def on_clock(self, msg) -> None:
         self.sim = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.taken += 1
 
     def on_failure(self, msg) -> None:
         self.alive -= len(msg.ids)
+        self.taken += 1
 
     def swarm_seen(self, window: float) -> str | None:
         """A topic of another swarm seen on the domain within `window` s, or None."""
@@ -384,10 +387,14 @@ class Monitor:
     def spin(self, seconds: float) -> None:
         """Wait `seconds`, then take what came meanwhile: the newest /clock (a lockstep world
         publishes hundreds a second; taking each one cost the launcher 4 % of a core) and the
-        failure events; print progress every 2 s."""
+        failure events, until a look takes nothing (each look builds a wait set); print
+        progress every 2 s."""
         time.sleep(seconds)
         for _ in range(PENDING):
+            taken = self.taken
             self.executor.spin_once(timeout_sec=0.0)
+            if self.taken == taken:
+                break
         now = time.monotonic()
         if now - self.last >= 2.0:
             factor = (self.sim - self.last_sim) / (now - self.last)
