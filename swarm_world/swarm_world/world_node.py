@@ -339,7 +339,7 @@ class WorldNode(Node):
             rows = np.sort(rows[rows >= 0])
             if host.lost or rows.size == 0:
                 continue
-            part = select(view, rows)
+            part = view if rows.size == view.robots else select(view, rows)
             if host.per_robot:
                 robots = ids[rows]
                 views = wire.robot_views_to_raw(robots, part, when)
