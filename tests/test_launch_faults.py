@@ -206,6 +206,8 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
         ]
         assert procs[0].wait(timeout=120) == 1
         assert procs[1].wait(timeout=120) == 1
+        # the evaluator's start (imports, kernels) off the cores before the 2 s of discovery
+        wait_for_line(hand / "evaluator.log", "evaluator: watching", timeout=120)
         monitor = launch.free_domain([domain, other], robots=40)
         assert monitor is not None and monitor.domain == other
         monitor.close()
