@@ -315,10 +315,10 @@ def decode_one(msg_type: type, raw: bytes) -> dict[str, np.ndarray] | None:
     if not ok[0]:
         return None
     fields = {}
-    for leaf, offset, values in zip(leaves(msg_type), at[0].tolist(), n[0].tolist(), strict=True):
+    nbytes = n[0] * size * np.where(kind == SEQUENCE, count, 1)
+    for leaf, offset, length in zip(leaves(msg_type), at[0].tolist(), nbytes.tolist(), strict=True):
         start = len(HEADER) + offset
-        run = buf[start : start + values * leaf.count * (leaf.dtype or buf.dtype).itemsize]
-        field = run.view(leaf.dtype or np.uint8).copy()
+        field = buf[start : start + length].view(leaf.dtype or np.uint8).copy()
         fields[leaf.path] = field if leaf.sequence or leaf.count == 1 else field.reshape(1, -1)
     return fields
 
