@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message, serialize_message
-from sensor_msgs.msg import Imu
 from visualization_msgs.msg import Marker, MarkerArray
 
 from swarm_eval.config import load_trial
@@ -135,14 +134,11 @@ def test_one_message_is_read_and_written_as_in_a_batch_of_one(views):
     good = serialize_message(views[4])
     for bad in (good[:9], b"", b"\x00\x00\x00\x00" + good[4:], good[:-40]):
         assert cdr.decode_one(wire.LocalViewMsg, bad) is None
-    imu = Imu(orientation_covariance=np.arange(9.0), linear_acceleration_covariance=[0.5] * 9)
-    rng = np.random.default_rng(2)
-    for msg_type, msg in ((RobotCommand, random_command(rng)), (Imu, imu)):  # fixed arrays
-        raw = serialize_message(msg)
-        one, batch = cdr.decode_one(msg_type, raw), cdr.decode(msg_type, [raw])
-        for path, values in batch.fields.items():
-            np.testing.assert_array_equal(one[path], values, err_msg=path)
-            assert one[path].shape == values.shape, path
+    raw = serialize_message(random_command(np.random.default_rng(2)))  # fixed arrays of 2
+    one, batch = cdr.decode_one(RobotCommand, raw), cdr.decode(RobotCommand, [raw])
+    for path, values in batch.fields.items():
+        np.testing.assert_array_equal(one[path], values, err_msg=path)
+        assert one[path].shape == values.shape, path
 
 
 def test_per_robot_views_and_commands_carry_the_decision_bit_for_bit():

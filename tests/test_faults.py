@@ -44,9 +44,10 @@ def small_run(
     timeouts: tuple[str, ...] = FAST_TIMEOUTS,
     robot_leaders: tuple[int, int] = (3, 3),
     warmup_ticks: int = 100,
+    silence_timeout: float = 3.0,
 ):
-    """World, two robot processes of 20 robots each (`robot_leaders` their leaders setting)
-    and the evaluator; their Popen objects."""
+    """World, two robot processes of 20 robots each (`robot_leaders` their leaders setting,
+    exiting after `silence_timeout` s without views) and the evaluator; their Popen objects."""
     common = ["-p", "robots:=40", "-p", "leaders:=3", "-p", f"max_time:={max_time}"]
     common += ["-p", f"warmup_ticks:={warmup_ticks}"]
     result = tmp_path / "result.json"
@@ -79,7 +80,7 @@ def small_run(
                 "-p",
                 f"process_name:=r{k}",
                 "-p",
-                "silence_timeout:=3.0",
+                f"silence_timeout:={silence_timeout}",
             ],
             tmp_path,
             env,
@@ -106,20 +107,27 @@ def test_killed_robot_process_fails_its_robots_and_the_run_ends(tmp_path, ros_do
 
 
 def test_restarted_evaluator_resumes_from_ground_truth(tmp_path, ros_domain_id):
+    """An evaluator killed early in a run and started again reports the headless run's
+    disconnection. The world is held (SIGSTOP) while the new evaluator starts: a fast machine
+    would otherwise run past the disconnection (29.6 s simulated) before it subscribes."""
     env = ros_env(ros_domain_id)
-    procs, result = small_run(tmp_path, env, timeouts=PATIENT)
+    procs, result = small_run(tmp_path, env, timeouts=PATIENT, silence_timeout=30.0)
     try:
         wait_for_line(tmp_path / "world.log", "all robots hosted; running", 60)
-        time.sleep(2.0)
-        procs["evaluator"].send_signal(signal.SIGKILL)
-        procs["evaluator"].wait()
-        time.sleep(1.0)
-        procs["evaluator"] = start(
-            "evaluator_again",
-            ["evaluator", "--ros-args", "-p", "max_time:=60.0", "-p", f"result_path:={result}"],
-            tmp_path,
-            env,
-        )
+        time.sleep(0.5)
+        procs["world"].send_signal(signal.SIGSTOP)
+        try:
+            procs["evaluator"].send_signal(signal.SIGKILL)
+            procs["evaluator"].wait()
+            procs["evaluator"] = start(
+                "evaluator_again",
+                ["evaluator", "--ros-args", "-p", "max_time:=60.0", "-p", f"result_path:={result}"],
+                tmp_path,
+                env,
+            )
+            wait_for_line(tmp_path / "evaluator_again.log", "evaluator: watching", 60)
+        finally:
+            procs["world"].send_signal(signal.SIGCONT)
         assert procs["evaluator"].wait(timeout=120) == 0
         assert procs["world"].wait(timeout=30) == 0
     finally:
