@@ -26,9 +26,11 @@ pytestmark = pytest.mark.timeout(400)
 TRIAL = {"robots": 40, "leaders": 3, "max_time": 60.0}
 """A short run that disconnects before max_time (the headless engine's `headless(**TRIAL)`)."""
 TRIAL_ARGS = ("--robots", "40", "--leaders", "3", "--max-time", "60")
-LONG_TRIAL = {"robots": 100, "leaders": 3, "max_time": 60.0}
-"""A run that lasts (2,847 ticks, ~30 s of lockstep here) while other processes try its domain."""
-LONG_TRIAL_ARGS = ("--robots", "100", "--leaders", "3", "--max-time", "60")
+LONG_TRIAL = {"strategy": "stretch", "robots": 100, "leaders": 3, "max_time": 150.0}
+"""A run that lasts while other processes try its domain: 7,627 ticks (strategy All's 2,847
+ended before the probes did at a fast moment of this machine)."""
+LONG_TRIAL_ARGS = ("--strategy", "stretch", "--robots", "100", "--leaders", "3")
+LONG_TRIAL_ARGS += ("--max-time", "150")
 PATIENT = ("--set", "step_timeout=10.0", "--set", "robot_timeout=20.0")
 """Lockstep timeouts no loaded 2-core machine reaches: no answer is lost, the run is the
 headless one (with the default 2 s a process starved while another starts loses answers)."""
@@ -206,8 +208,6 @@ def test_a_second_swarm_on_a_domain_is_refused(tmp_path, ros_domain_id):
         ]
         assert procs[0].wait(timeout=120) == 1
         assert procs[1].wait(timeout=120) == 1
-        # the evaluator's start (imports, kernels) off the cores before the 2 s of discovery
-        wait_for_line(hand / "evaluator.log", "evaluator: watching", timeout=120)
         monitor = launch.free_domain([domain, other], robots=40)
         assert monitor is not None and monitor.domain == other
         monitor.close()
