@@ -266,6 +266,12 @@ def _scatter(
             r += c
 
 
+def _nbytes(n: np.ndarray, kind: np.ndarray, size: np.ndarray, count: np.ndarray) -> np.ndarray:
+    """Bytes of each leaf given n (..., K) values (fixed) or elements (sequence): `_bytes`
+    for whole arrays."""
+    return n * size * np.where(kind == SEQUENCE, count, 1)
+
+
 @dataclass
 class Decoded:
     """Fields of M messages: a fixed field (M, count) (count 1 squeezed to (M,)), a sequence
@@ -289,7 +295,7 @@ def decode(msg_type: type, raws: list[bytes]) -> Decoded:
     at, n, ok = _walk(buf, base, room, kind, size, count)
     ok &= np.array([raw[: len(HEADER)] == HEADER for raw in raws], bool)
     n[~ok] = np.where(kind == FIXED, count, 0)
-    nbytes = n * size * np.where(kind == SEQUENCE, count, 1)
+    nbytes = _nbytes(n, kind, size, count)
     out, start = _gather(buf, base, at, nbytes, ok)
     end = start[:-1] + nbytes.sum(axis=0)
     fields, lengths = {}, {}
@@ -315,7 +321,7 @@ def decode_one(msg_type: type, raw: bytes) -> dict[str, np.ndarray] | None:
     if not ok[0]:
         return None
     fields = {}
-    nbytes = n[0] * size * np.where(kind == SEQUENCE, count, 1)
+    nbytes = _nbytes(n[0], kind, size, count)
     for leaf, offset, length in zip(leaves(msg_type), at[0].tolist(), nbytes.tolist(), strict=True):
         start = len(HEADER) + offset
         field = buf[start : start + length].view(leaf.dtype or np.uint8).copy()
@@ -385,7 +391,7 @@ def _encoded(
         buf[(starts[:, None] + np.arange(len(HEADER))).ravel()] = np.tile(header, m)
     base = starts + len(HEADER) if origin is None else starts - origin
     at, _ = _layout(buf, base, kind, size, count, n, origin or 0, True)
-    nbytes = n * size * np.where(kind == SEQUENCE, count, 1)
+    nbytes = _nbytes(n, kind, size, count)
     if m == 1:  # straight into place: one numpy copy per field
         for j, value in values.items():
             first = int(base[0] + at[0, j])
